@@ -1,0 +1,29 @@
+"""The typer application and the entry point; sub-command modules are attached here."""
+
+from __future__ import annotations
+
+import typer
+
+app = typer.Typer(
+    name="acomms-sim",
+    help=(
+        "Discrete-event simulator of acoustic communication between cooperating AUVs.\n\n"
+        "Run a scenario (a YAML file or a bundled name), then inspect its packet trace."
+    ),
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+
+
+def _register() -> None:
+    # Imported for their side effect of adding commands to ``app``; each module owns its commands.
+    from acomms_sim.cli import run as _run  # noqa: F401
+    from acomms_sim.cli import trace as _trace  # noqa: F401
+    from acomms_sim.cli import vehicle as _vehicle  # noqa: F401
+
+
+def main() -> None:
+    """Console-script entry point (``acomms-sim`` and ``python -m acomms_sim``)."""
+    _register()
+    app()

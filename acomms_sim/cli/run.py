@@ -1,0 +1,206 @@
+"""``acomms-sim run``, ``validate`` and ``scenarios``: running and checking scenario files."""
+
+from __future__ import annotations
+
+import signal
+import time
+import warnings
+from pathlib import Path
+from types import FrameType
+from typing import Annotated, Any
+
+import typer
+
+from acomms_sim.cli.app import app
+from acomms_sim.cli.common import EXIT_INTERRUPTED, fail, is_terminal, user_errors
+
+
+class _StopFlag:
+    """Set by SIGINT/SIGTERM; the run stops at the next chunk and flushes what it has."""
+
+    def __init__(self) -> None:
+        self.set = False
+        self._old: dict[int, Any] = {}
+
+    def __enter__(self) -> _StopFlag:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            self._old[sig] = signal.signal(sig, self._handle)
+        return self
+
+    def _handle(self, signum: int, frame: FrameType | None) -> None:
+        self.set = True
+
+    def __exit__(self, *exc: object) -> None:
+        for sig, old in self._old.items():
+            signal.signal(sig, old)
+
+
+class _Progress:
+    """A rich progress bar that appears only once a run has taken more than a second."""
+
+    def __init__(self, total: float, enabled: bool) -> None:
+        self.total = total
+        self.enabled = enabled
+        self.t0 = time.monotonic()
+        self.bar: Any = None
+        self.task: Any = None
+
+    def __call__(self, t: float) -> None:
+        if not self.enabled:
+            return
+        if self.bar is None:
+            if time.monotonic() - self.t0 < 1.0:
+                return
+            from rich.progress import (
+                BarColumn,
+                Progress,
+                TextColumn,
+                TimeElapsedColumn,
+                TimeRemainingColumn,
+            )
+
+            self.bar = Progress(TextColumn("[bold]simulating"), BarColumn(),
+                                TextColumn("{task.completed:.0f}/{task.total:.0f} s"),
+                                TimeElapsedColumn(), TimeRemainingColumn(), transient=True)
+            self.bar.start()
+            self.task = self.bar.add_task("run", total=self.total)
+        self.bar.update(self.task, completed=t)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.stop()
+
+
+def _print_warnings(issues: list[Any]) -> None:
+    for w in issues:
+        typer.echo(f"warning: {w}", err=True)
+
+
+@app.command("run")
+def run_command(
+    scenario: Annotated[str, typer.Argument(help="A scenario file, or a bundled scenario's "
+                                                 "name (see `acomms-sim scenarios`).")],
+    out: Annotated[Path | None, typer.Option("--out", "-o", help="Output folder "
+                                             "[default: runs/<scenario name>].")] = None,
+    seed: Annotated[int | None, typer.Option(help="Override the scenario's seed.")] = None,
+    set_: Annotated[list[str] | None, typer.Option(
+        "--set", help="Override a key: --set comms.loss.p=0.2 (repeatable; VALUE is YAML).")
+    ] = None,
+    duration: Annotated[float | None, typer.Option(help="Override the duration (s).")] = None,
+    no_plots: Annotated[bool, typer.Option("--no-plots", help="Write no PNG files.")] = False,
+    force: Annotated[bool, typer.Option("--force", help="Overwrite a non-empty output "
+                                                        "folder.")] = False,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress bar or "
+                                                              "summary.")] = False,
+) -> None:
+    """Run one scenario and write its output folder (trace.jsonl, metrics.json, ...).
+
+    Exit codes: 0 done; 2 bad input (scenario, --set, an output folder that is not empty
+    without --force); 130 interrupted (what was simulated is flushed, metrics.json says
+    "interrupted": true); 1 internal error.
+    """
+    from acomms_sim.runner import OutputExistsError, run
+    from acomms_sim.scenario import load
+
+    with user_errors():
+        loaded = load(scenario, set_ or [], seed=seed, duration=duration)
+    _print_warnings(loaded.warnings)
+    s = loaded.scenario
+    out_dir = out if out is not None else Path("runs") / s.name
+    progress = _Progress(s.duration, enabled=not quiet and is_terminal())
+    with _StopFlag() as stop, user_errors(), warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            results = run(s, out_dir, force=force, on_progress=progress,
+                          should_stop=lambda: stop.set)
+        except OutputExistsError as exc:
+            raise fail(f"error: {exc}") from None
+        finally:
+            progress.close()
+    m = results.metrics
+    if m["interrupted"]:
+        typer.echo(f"interrupted at t = {m['runtime']['sim_time_s']:.1f} s; partial outputs "
+                   f"in {out_dir}", err=True)
+        raise typer.Exit(EXIT_INTERRUPTED)
+    if not quiet:
+        _summary(m, out_dir)
+
+
+def _summary(m: dict[str, Any], out_dir: Path) -> None:
+    c = m["comms"]
+    lost = ", ".join(f"{k} {v}" for k, v in c["lost_by_cause"].items()) or "none"
+    rows = [
+        ("scenario", f"{m['scenario']} (seed {m['seed']}, {m['duration_s']:g} s, "
+                     f"{m['n_agents']} nodes)"),
+        ("packets", f"{c['packets_sent']} sent, {c['receptions']} receptions, "
+                    f"{c['delivered']} delivered (PDR {c['pdr']:.3f})"),
+        ("lost", lost),
+        ("latency / AoI", f"{_num(c['latency_mean_s'])} s mean latency, "
+                          f"{_num(c['aoi_mean_s'])} s mean age of information"),
+        ("channel", f"{c['channel_utilization']:.3f} utilisation"),
+        ("runtime", f"{m['runtime']['wall_s']:.2f} s wall, "
+                    f"{m['runtime']['realtime_factor']:.0f}x real time"),
+        ("output", str(out_dir)),
+    ]
+    if is_terminal():
+        from rich.console import Console
+        from rich.table import Table
+
+        table = Table(show_header=False, box=None)
+        for k, v in rows:
+            table.add_row(f"[bold]{k}[/bold]", v)
+        Console().print(table)
+    else:
+        for k, v in rows:
+            typer.echo(f"{k}: {v}")
+
+
+def _num(x: float | None) -> str:
+    return "-" if x is None else f"{x:.3f}"
+
+
+@app.command("validate")
+def validate_command(
+    scenarios: Annotated[list[str], typer.Argument(help="Scenario files or bundled names.")],
+) -> None:
+    """Check scenario files without running them: `ok` per file, or every error found."""
+    from acomms_sim.scenario import ScenarioError, load
+
+    bad = False
+    for name in scenarios:
+        try:
+            loaded = load(name)
+        except ScenarioError as exc:
+            bad = True
+            for line in exc.format().splitlines():
+                typer.echo(line, err=True)
+            continue
+        _print_warnings(loaded.warnings)
+        typer.echo(f"{name}: ok")
+    if bad:
+        raise typer.Exit(2)
+
+
+@app.command("scenarios")
+def scenarios_command() -> None:
+    """List the bundled scenarios with a one-line description each."""
+    import yaml
+
+    from acomms_sim.scenario import bundled_scenarios
+
+    rows = []
+    for name, path in bundled_scenarios().items():
+        data = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
+        text = " ".join(str(data.get("description", "")).split())
+        rows.append((name, text.split(". ")[0].rstrip(".") + "."))
+    if is_terminal():
+        from rich.console import Console
+        from rich.table import Table
+
+        table = Table("scenario", "description")
+        for r in rows:
+            table.add_row(*r)
+        Console().print(table)
+    else:
+        for name, text in rows:
+            typer.echo(f"{name}\t{text}")

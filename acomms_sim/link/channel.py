@@ -1,0 +1,250 @@
+"""The shared medium: who hears what, when, and what becomes of each reception.
+
+Lives here: ``Channel`` and ``Reception``. Every transmission creates one reception per other
+node. Its first bit arrives at ``t_tx + d / c`` with ``d`` the distance between the sender and
+the receiver *at transmit time* (gz-sim's TODO, done), its last bit one airtime later; it is
+resolved, traced and delivered at its last bit. Not here: queues and airtime (``modem.py``),
+the loss formulas (``loss/``), or what receivers do with a delivered message (the agents).
+
+The fate of a reception, in order of precedence of the cause reported:
+
+1. ``rx_dropout`` / ``link_down``: the authored schedule (``loss/schedule.py``);
+2. ``range`` / ``snr``: the link's loss model says the signal is too weak to detect;
+3. ``half_duplex``: the receiver was transmitting during some part of it (ns-3
+   ``UanTransducerHd``: an arrival during TX is dropped, a TX start kills an RX);
+4. ``collision``: with ``collisions: true`` any overlap with another detected reception at
+   the same receiver loses both (the protocol model); with ``collisions: sinr`` it is lost when
+   its SINR, ``P - 10 log10(sum of overlapping powers + noise)``, falls below the threshold at
+   some instant of it (ns-3 ``UanPhyCalcSinrDefault`` + ``UanPhyPerGenDefault``), so a near
+   sender can capture the receiver over a far one;
+5. ``random_loss`` / ``burst_loss``: the link's random corruption.
+
+Receptions lost to 1 or 2 carry no energy to the receiver and interfere with nothing; those lost
+to 3-5 still do. The loss model is consulted for every reception in transmit order, so its
+random stream and state do not depend on the other causes.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import TYPE_CHECKING
+
+import numpy as np
+import simpy
+
+from acomms_sim.link.hooks import TraceHooks
+from acomms_sim.link.loss.base import PHYSICAL_CAUSES, LossModel
+from acomms_sim.link.loss.schedule import DropoutSchedule
+from acomms_sim.link.loss.snr import LinkBudget
+from acomms_sim.link.packet import Encoding, Packet, PositionMessage
+from acomms_sim.trace.records import RxRecord, TxRecord
+
+if TYPE_CHECKING:
+    from acomms_sim.link.modem import Modem
+
+Position = tuple[float, float, float]
+Receiver = Callable[[Packet, PositionMessage, RxRecord], None]
+
+COLLISION_MODES = ("none", "all", "sinr")
+_UNHEARD = PHYSICAL_CAUSES | {"rx_dropout", "link_down"}
+"""Causes that leave no energy at the receiver: such receptions interfere with nothing."""
+
+
+class Reception:
+    """One packet's arrival at one receiver, from first to last bit."""
+
+    __slots__ = ("cause", "collided", "dist", "dst", "half_duplex", "overlaps", "packet",
+                 "power_db", "present", "snr_db", "src", "t_end", "t_start")
+
+    def __init__(self, packet: Packet, src: str, dst: str, t_start: float, t_end: float,
+                 dist: float, cause: str | None, snr_db: float | None, present: bool,
+                 power_db: float) -> None:
+        self.packet = packet
+        self.src = src
+        self.dst = dst
+        self.t_start = t_start
+        self.t_end = t_end
+        self.dist = dist
+        self.cause = cause
+        self.snr_db = snr_db
+        self.present = present
+        self.power_db = power_db
+        self.collided = False
+        self.half_duplex = False
+        self.overlaps: list[Reception] = []
+
+
+class Channel:
+    """The water between the nodes.
+
+    Parameters
+    ----------
+    env : simpy.Environment
+    nodes : sequence of str
+        Node ids in agent order.
+    position_of : callable
+        ``position_of(node_id) -> (x, y, z)`` at the current simulation time.
+    sound_speed : float
+        m/s.
+    losses : dict
+        ``(src, dst) -> LossModel`` for every directed link.
+    schedule : DropoutSchedule
+    hooks : TraceHooks
+    collisions : {"none", "all", "sinr"}
+    half_duplex : bool
+    budget : LinkBudget
+        Source level, path loss and noise used for SINR (``collisions: sinr``).
+    sinr_threshold_db : float
+    encoding : Encoding
+        To decode delivered payloads for receivers.
+    payload_noise_var : float
+        m^2: Gaussian noise added to each decoded position value.
+    rng : numpy.random.Generator
+        The channel's stream (payload noise).
+    """
+
+    def __init__(self, env: simpy.Environment, nodes: list[str],
+                 position_of: Callable[[str], Position], sound_speed: float,
+                 losses: dict[tuple[str, str], LossModel], schedule: DropoutSchedule,
+                 hooks: TraceHooks, collisions: str = "all", half_duplex: bool = True,
+                 budget: LinkBudget | None = None, sinr_threshold_db: float = 8.0,
+                 encoding: Encoding | None = None, payload_noise_var: float = 0.0,
+                 rng: np.random.Generator | None = None) -> None:
+        if collisions not in COLLISION_MODES:
+            raise ValueError(f"collisions must be one of {COLLISION_MODES}, got {collisions!r}")
+        self.env = env
+        self.nodes = list(nodes)
+        self.position_of = position_of
+        self.sound_speed = sound_speed
+        self.losses = losses
+        self.schedule = schedule
+        self.hooks = hooks
+        self.collisions = collisions
+        self.half_duplex = half_duplex
+        self.budget = budget or LinkBudget()
+        self.sinr_threshold_db = sinr_threshold_db
+        self._noise_db = self.budget.noise_db
+        self.encoding = encoding
+        self.payload_noise_std = math.sqrt(payload_noise_var)
+        self.rng = rng if rng is not None else np.random.default_rng(0)
+        self.receivers: dict[str, Receiver] = {}
+        self._active: dict[str, list[Reception]] = {n: [] for n in self.nodes}
+        self._last_tx: dict[str, tuple[float, float]] = {}
+        self._max_airtime = 0.0
+        self.receptions_resolved = 0
+        self._tx_hooks = hooks.on_tx
+        self._rx_hooks = hooks.on_rx
+
+    # -- transmit side ---------------------------------------------------------------------
+    def transmit(self, modem: Modem, packet: Packet, t0: float, t1: float) -> None:
+        """Put ``packet`` on air from ``modem``'s node over ``[t0, t1]``."""
+        src = modem.node_id
+        tx = TxRecord(t0, packet.id, src, packet.bytes_on_air, t1, packet.kind, packet.t_gen)
+        for hook in self._tx_hooks:
+            hook(tx)
+        airtime = t1 - t0
+        if airtime > self._max_airtime:
+            self._max_airtime = airtime
+        half_duplex = self.half_duplex
+        if half_duplex:
+            self._last_tx[src] = (t0, t1)
+            for r in self._active[src]:
+                if r.t_start < t1 and t0 < r.t_end:
+                    r.half_duplex = True
+        position_of = self.position_of
+        p_src = position_of(src)
+        c = self.sound_speed
+        schedule = self.schedule
+        sinr = self.collisions == "sinr"
+        collide = self.collisions != "none"
+        losses = self.losses
+        horizon = t0 - self._max_airtime
+        timeout = self.env.timeout
+        on_last_bit = self._on_last_bit
+        for dst in self.nodes:
+            if dst == src:
+                continue
+            dist = math.dist(p_src, position_of(dst))
+            t_start = t0 + dist / c
+            t_end = t_start + airtime
+            verdict = losses[(src, dst)].evaluate(dist)
+            cause = verdict.cause
+            if schedule:
+                if schedule.rx_blocked(dst, t_start, t_end):
+                    cause = "rx_dropout"
+                elif schedule.link_blocked(src, dst, t_start, t_end):
+                    cause = "link_down"
+            present = cause is None or cause not in _UNHEARD
+            rec = Reception(packet, src, dst, t_start, t_end, dist, cause, verdict.snr_db,
+                            present, self.budget.received_level_db(dist) if sinr else 0.0)
+            if present:
+                # Register the reception at its receiver, marking overlaps as they appear:
+                # every overlapping pair is seen when the later of the two is admitted.
+                if half_duplex:
+                    last = self._last_tx.get(dst)
+                    if last is not None and last[0] < t_end and t_start < last[1]:
+                        rec.half_duplex = True
+                active = self._active[dst]
+                if active and active[0].t_end < horizon:
+                    active[:] = [r for r in active if r.t_end >= horizon]
+                if collide:
+                    for other in active:
+                        if other.t_start < t_end and t_start < other.t_end:
+                            other.collided = rec.collided = True
+                            if sinr:
+                                other.overlaps.append(rec)
+                                rec.overlaps.append(other)
+                active.append(rec)
+            timeout(t_end - t0, rec).callbacks.append(on_last_bit)
+
+    # -- receive side ----------------------------------------------------------------------
+    def _min_sinr_db(self, rec: Reception) -> float:
+        """The lowest SINR over the reception: interference only rises at an interferer's start,
+        so it is enough to look at the reception's start and at each such start inside it."""
+        instants = [rec.t_start] + [o.t_start for o in rec.overlaps if o.t_start > rec.t_start]
+        worst = 0.0
+        for tau in instants:
+            level = sum(10.0 ** (o.power_db / 10.0) for o in rec.overlaps
+                        if o.t_start <= tau < o.t_end)
+            worst = max(worst, level)
+        return rec.power_db - 10.0 * math.log10(worst + 10.0 ** (self._noise_db / 10.0))
+
+    def _on_last_bit(self, event: simpy.Event) -> None:
+        self._resolve(event.value)
+
+    def _resolve(self, rec: Reception) -> None:
+        cause = rec.cause
+        snr = rec.snr_db
+        if rec.present:
+            if rec.half_duplex:
+                cause = "half_duplex"
+            elif self.collisions == "sinr":
+                alone = rec.power_db - self._noise_db
+                sinr = self._min_sinr_db(rec) if rec.overlaps else alone
+                snr = sinr
+                if sinr < self.sinr_threshold_db:
+                    cause = "collision" if alone >= self.sinr_threshold_db else "snr"
+            elif rec.collided:
+                cause = "collision"
+        record = RxRecord(self.env.now, rec.packet.id, rec.src, rec.dst, rec.t_start, rec.dist,
+                          rec.dist / self.sound_speed, "lost" if cause else "delivered", cause,
+                          snr)
+        self.receptions_resolved += 1
+        for hook in self._rx_hooks:
+            hook(record)
+        rec.overlaps.clear()  # break reference cycles between overlapping receptions
+        if cause is None:
+            receiver = self.receivers.get(rec.dst)
+            if receiver is not None:
+                receiver(rec.packet, self._decode(rec.packet), record)
+
+    def _decode(self, packet: Packet) -> PositionMessage:
+        """What the receiver reads: the decoded payload, with Gaussian noise on x, y and z."""
+        assert self.encoding is not None, "a receiver needs the channel's encoding"
+        m = self.encoding.decode(packet.payload)
+        s = self.payload_noise_std
+        if s > 0.0:
+            n = self.rng.normal(0.0, s, 3)
+            m = PositionMessage(m.t, m.x + n[0], m.y + n[1], m.z + n[2])
+        return m

@@ -1,0 +1,128 @@
+"""The modem of one node: a byte-rate-limited transmitter with a bounded FIFO queue.
+
+Lives here: ``Modem`` (queue, MAC grant, airtime, tx dropouts) and ``airtime_s``. Not here:
+what the water does with a transmission (``channel.py``); the half-duplex rule is enforced by
+the channel, which knows every node's transmit intervals.
+
+A packet's airtime is ``bytes_on_air / byte_rate + preamble_s`` (UnetStack's framing model; the
+WHOI Micro-Modem's probe and null add about 0.3 s, see shared/reference/acoustics.md 2.5).
+The queue holds at most ``queue_size`` packets not yet on air; one more is dropped with cause
+``queue_full``. Driven by callbacks on SimPy events rather than a generator process, because
+this sits on the hot path of every packet.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from typing import TYPE_CHECKING
+
+import simpy
+
+from acomms_sim.link.hooks import TraceHooks
+from acomms_sim.link.loss.schedule import DropoutSchedule
+from acomms_sim.link.mac.base import Mac
+from acomms_sim.link.packet import Packet
+from acomms_sim.trace.records import DropRecord
+
+if TYPE_CHECKING:
+    from acomms_sim.link.channel import Channel
+
+
+def airtime_s(bytes_on_air: int, byte_rate: float, preamble_s: float = 0.0) -> float:
+    """Seconds on air for ``bytes_on_air`` bytes at ``byte_rate`` bytes/s plus the preamble.
+
+    Examples
+    --------
+    >>> airtime_s(23, 100.0)
+    0.23
+    """
+    return bytes_on_air / byte_rate + preamble_s
+
+
+class Modem:
+    """One node's transmitter.
+
+    Parameters
+    ----------
+    env : simpy.Environment
+    node_id : str
+    node_index : int
+        The node's position in agent order (TDMA slots follow it).
+    channel : Channel
+    mac : Mac
+    byte_rate : float
+        Bytes per second on air.
+    preamble_s : float
+        Fixed airtime added to every packet.
+    queue_size : int
+        Packets that may wait for the medium.
+    schedule : DropoutSchedule
+    hooks : TraceHooks
+    end_s : float
+        End of the run: no transmission starts at or after it (what is queued stays unsent).
+    """
+
+    def __init__(self, env: simpy.Environment, node_id: str, node_index: int,
+                 channel: Channel, mac: Mac, byte_rate: float, preamble_s: float,
+                 queue_size: int, schedule: DropoutSchedule, hooks: TraceHooks,
+                 end_s: float = float("inf")) -> None:
+        self.env = env
+        self.node_id = node_id
+        self.node_index = node_index
+        self.channel = channel
+        self.mac = mac
+        self.byte_rate = byte_rate
+        self.preamble_s = preamble_s
+        self.queue_size = queue_size
+        self.schedule = schedule
+        self.hooks = hooks
+        self.end_s = end_s
+        self.queue: deque[Packet] = deque()
+        self.busy = False
+        self.airtime_used_s = 0.0
+        self.packets_sent = 0
+
+    def send(self, packet: Packet) -> None:
+        """Hand a packet to the modem now; it waits for the MAC behind earlier ones."""
+        if len(self.queue) >= self.queue_size:
+            self.hooks.drop(DropRecord(self.env.now, packet.id, self.node_id, "queue_full",
+                                       packet.bytes_on_air))
+            return
+        self.queue.append(packet)
+        if not self.busy:
+            self._request()
+
+    def _request(self) -> None:
+        head = self.queue[0]
+        now = self.env.now
+        at = self.mac.next_tx_time(self.node_index, now,
+                                   airtime_s(head.bytes_on_air, self.byte_rate, self.preamble_s))
+        if at >= self.end_s:
+            return  # the run is over before the MAC would grant it: it stays queued, unsent
+        self.busy = True
+        if at <= now:
+            self._start()
+        else:
+            self.env.timeout(at - now).callbacks.append(self._start)
+
+    def _start(self, _event: object = None) -> None:
+        packet = self.queue.popleft()
+        now = self.env.now
+        if self.schedule and self.schedule.tx_blocked(self.node_id, now):
+            self.hooks.drop(DropRecord(now, packet.id, self.node_id, "tx_dropout",
+                                       packet.bytes_on_air))
+            self._idle()
+            return
+        duration = airtime_s(packet.bytes_on_air, self.byte_rate, self.preamble_s)
+        self.airtime_used_s += duration
+        self.packets_sent += 1
+        self.channel.transmit(self, packet, now, now + duration)
+        self.env.timeout(duration).callbacks.append(self._finish)
+
+    def _finish(self, _event: object = None) -> None:
+        self._idle()
+
+    def _idle(self) -> None:
+        self.busy = False
+        if self.queue:
+            self._request()

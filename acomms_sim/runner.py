@@ -1,0 +1,164 @@
+"""Running a scenario end to end: build, attach sinks, simulate, write the output folder.
+
+Lives here: ``run`` (the Python API behind ``acomms-sim run``), ``Results`` and the output-
+folder rules of CONTRACT.md (never overwrite a non-empty folder without ``force``; an
+interrupted run still leaves a valid trace and a metrics.json saying ``"interrupted": true``).
+Not here: parsing the command line (``cli/``) or the models.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from acomms_sim.scenario.build import build_world, expand_outages
+from acomms_sim.scenario.load import dump_resolved, load_scenario
+from acomms_sim.scenario.schema import Scenario, sound_speed_of
+from acomms_sim.trace.sinks import CommsCounter, JsonlSink, MemorySink
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+METRICS_SCHEMA = "acomms-sim.metrics/1"
+OUTPUT_FILES = ("scenario.resolved.yaml", "trace.jsonl", "metrics.json", "states.parquet",
+                "estimates.parquet", "trajectories.png", "errors.png", "comms.png")
+
+
+class OutputExistsError(FileExistsError):
+    """The output folder holds files and ``force`` was not given."""
+
+
+@dataclass
+class Results:
+    """What a run produced.
+
+    Attributes
+    ----------
+    scenario : Scenario
+        The resolved scenario (outages expanded into windows).
+    metrics : dict
+        metrics.json's content.
+    out : Path or None
+        The output folder, if the run wrote one.
+    """
+
+    scenario: Scenario
+    metrics: dict[str, Any]
+    out: Path | None
+    _memory: MemorySink | None = None
+
+    def trace(self) -> pd.DataFrame:
+        """The packet trace, one row per record (tx, rx and drop), in order."""
+        import pandas as pd
+
+        if self.out is not None:
+            from acomms_sim.trace import read
+
+            return read(self.out / "trace.jsonl")
+        assert self._memory is not None
+        rows = ([{"ev": "tx", **_asdict(r)} for r in self._memory.txs]
+                + [{"ev": "rx", **_asdict(r)} for r in self._memory.rxs]
+                + [{"ev": "drop", **_asdict(r)} for r in self._memory.drops])
+        df = pd.DataFrame(rows)
+        return df.sort_values("t", kind="stable").reset_index(drop=True) if len(df) else df
+
+
+def _asdict(record: Any) -> dict[str, Any]:
+    return {k: getattr(record, k) for k in record.__slots__}
+
+
+def prepare_out(out: Path, force: bool) -> None:
+    """Create ``out``; refuse a non-empty one unless ``force`` (then clear our own files)."""
+    if out.exists() and not out.is_dir():
+        raise OutputExistsError(f"{out} exists and is not a folder")
+    if out.is_dir() and any(out.iterdir()):
+        if not force:
+            raise OutputExistsError(
+                f"{out} is not empty; pass --force to overwrite, or choose --out")
+        for name in OUTPUT_FILES:
+            (out / name).unlink(missing_ok=True)
+    out.mkdir(parents=True, exist_ok=True)
+
+
+def trace_header(s: Scenario) -> dict[str, Any]:
+    """Line 1 of trace.jsonl after its schema (CONTRACT.md, plus the fields a reader needs to
+    interpret the trace on its own: duration, framing, broadcast period, dropout windows)."""
+    c = s.comms
+    return {
+        "scenario": s.name, "seed": s.seed, "nodes": s.agents.ids(),
+        "byte_rate": c.byte_rate, "sound_speed": sound_speed_of(c.sound_speed),
+        "duration": s.duration, "header_bytes": c.header_bytes, "preamble_s": c.preamble_s,
+        "broadcast_period": c.broadcast_period,
+        "dropouts": [{"node": d.node, "link": list(d.link) if d.link else None,
+                      "start": d.start, "end": d.end,
+                      "mode": (d.mode or "tx") if d.node is not None else None}
+                     for d in c.dropouts],
+    }
+
+
+def run(scenario: Scenario | str | Path, out: str | Path | None = None, *,
+        force: bool = False, on_progress: Callable[[float], None] | None = None,
+        should_stop: Callable[[], bool] | None = None) -> Results:
+    """Run a scenario.
+
+    Parameters
+    ----------
+    scenario : Scenario, or a path or bundled name
+    out : str or Path, optional
+        Output folder; None keeps everything in memory.
+    force : bool
+        Overwrite a non-empty output folder.
+    on_progress, should_stop : callable, optional
+        See ``World.run``.
+
+    Returns
+    -------
+    Results
+
+    Examples
+    --------
+    >>> import acomms_sim
+    >>> res = acomms_sim.run(acomms_sim.load_scenario("aloha-ring", ["duration=20"]))
+    >>> res.metrics["comms"]["receptions"] == 7 * res.metrics["comms"]["packets_sent"]
+    True
+    """
+    s = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    s = expand_outages(s)
+    out_dir = Path(out) if out is not None else None
+    if out_dir is not None:
+        prepare_out(out_dir, force)
+        (out_dir / "scenario.resolved.yaml").write_text(dump_resolved(s), encoding="utf-8")
+    world = build_world(s)
+    counter = CommsCounter(world.nodes, s.duration)
+    world.hooks.subscribe(counter)
+    memory: MemorySink | None = None
+    sink: JsonlSink | None = None
+    if out_dir is not None:
+        sink = JsonlSink(out_dir / "trace.jsonl", trace_header(s))
+        world.hooks.subscribe(sink)
+    else:
+        memory = MemorySink()
+        world.hooks.subscribe(memory)
+    try:
+        stats = world.run(on_progress=on_progress, should_stop=should_stop)
+    finally:
+        if sink is not None:
+            sink.close()
+    metrics = {
+        "schema": METRICS_SCHEMA, "scenario": s.name, "seed": s.seed,
+        "duration_s": float(s.duration), "n_agents": len(world.nodes),
+        "interrupted": stats.interrupted,
+        "formation": None, "estimation": None,
+        "comms": counter.as_dict(),
+        "runtime": {"wall_s": stats.wall_s, "realtime_factor": stats.realtime_factor,
+                    "events": stats.events, "sim_time_s": stats.sim_time_s,
+                    "receptions_per_s": (counter.receptions / stats.wall_s
+                                         if stats.wall_s > 0 else None)},
+    }
+    if out_dir is not None:
+        (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n",
+                                              encoding="utf-8")
+    return Results(s, metrics, out_dir, memory)

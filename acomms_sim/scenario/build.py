@@ -1,0 +1,175 @@
+"""Building a World from a Scenario: the only module that knows every concrete class.
+
+Lives here: the registries that map the scenario's names (``loss.kind``, ``mac.kind``,
+``message_encoding``, ``collisions``) to link-layer objects, the expansion of random outage
+generators into explicit dropout windows (``expand_outages``), and ``build_world``. Not here:
+the models themselves (``acomms_sim.link``), the schema (``schema.py``) or running (``runner``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from acomms_sim.link.channel import Channel
+from acomms_sim.link.loss.base import CompositeLoss, LossModel, NoLoss
+from acomms_sim.link.loss.bernoulli import BernoulliLoss
+from acomms_sim.link.loss.gilbert_elliott import GilbertElliottLoss
+from acomms_sim.link.loss.range import RangeLoss
+from acomms_sim.link.loss.schedule import DropoutSchedule, DropoutWindow
+from acomms_sim.link.loss.snr import LinkBudget, SnrLoss
+from acomms_sim.link.mac.aloha import Aloha
+from acomms_sim.link.mac.base import Mac
+from acomms_sim.link.mac.tdma import Tdma
+from acomms_sim.link.modem import Modem
+from acomms_sim.link.packet import CompactEncoding, Encoding, Float64Encoding, PositionMessage
+from acomms_sim.link.traffic import Broadcaster, periodic_times, poisson_times
+from acomms_sim.scenario.schema import (
+    DropoutConfig,
+    PhyConfig,
+    Scenario,
+    SnrLossConfig,
+    sound_speed_of,
+    start_positions,
+)
+from acomms_sim.world import Streams, World
+
+
+class BuildError(ValueError):
+    """A valid scenario that this version cannot build (said plainly, with the key path)."""
+
+
+# --- registries ----------------------------------------------------------------------------
+def _budget(phy: PhyConfig, cfg: SnrLossConfig | None = None) -> LinkBudget:
+    def pick(name: str) -> Any:
+        v = getattr(cfg, name, None) if cfg is not None else None
+        return getattr(phy, name) if v is None else v
+
+    return LinkBudget(pick("source_level_db"), pick("frequency_khz"), pick("bandwidth_khz"),
+                      pick("spreading"), pick("shipping"), pick("wind_mps"))
+
+
+LOSS_MODELS: dict[str, Callable[[Any, np.random.Generator, PhyConfig], LossModel]] = {
+    "none": lambda cfg, rng, phy: NoLoss(),
+    "bernoulli": lambda cfg, rng, phy: BernoulliLoss(cfg.p, rng),
+    "gilbert_elliott": lambda cfg, rng, phy: GilbertElliottLoss(
+        cfg.p_gb, cfg.p_bg, cfg.loss_good, cfg.loss_bad, rng),
+    "range": lambda cfg, rng, phy: RangeLoss(cfg.max_range),
+    "snr": lambda cfg, rng, phy: SnrLoss(
+        _budget(phy, cfg), rng, cfg.threshold_db,
+        tuple(tuple(p) for p in cfg.per_curve) if cfg.per_curve is not None else None),
+}
+"""``loss.kind`` -> builder(config, the link's stream, comms.phy)."""
+
+MACS: dict[str, Callable[[Any, int], Mac]] = {
+    "aloha": lambda cfg, n: Aloha(),
+    "tdma": lambda cfg, n: Tdma(n, cfg.slot_s, cfg.guard_s, cfg.offset_s),
+}
+"""``mac.kind`` -> builder(config, number of nodes)."""
+
+ENCODINGS: dict[str, Callable[[], Encoding]] = {
+    "compact": CompactEncoding,
+    "float64": Float64Encoding,
+}
+
+COLLISIONS: dict[object, str] = {True: "all", False: "none", "sinr": "sinr"}
+
+
+# --- outages -------------------------------------------------------------------------------
+def expand_outages(s: Scenario) -> Scenario:
+    """The scenario with its random outage generators replaced by the explicit dropout windows
+    they draw (each node's windows from its own stream of the scenario's seed), so the resolved
+    scenario shows, and replays, the exact schedule."""
+    if not s.comms.outages:
+        return s
+    streams = Streams(s.seed)
+    windows = list(s.comms.dropouts)
+    for i, o in enumerate(s.comms.outages):
+        nodes = s.agents.ids() if o.nodes == "all" else o.nodes
+        end = s.duration if o.end is None else min(o.end, s.duration)
+        for node in nodes:
+            rng = streams.get(f"outages/{i}/{node}")
+            t = o.start + float(rng.exponential(o.mean_on_s))
+            while t < end:
+                off = float(rng.exponential(o.mean_off_s))
+                stop = min(t + off, end)
+                if stop > t:
+                    windows.append(DropoutConfig(node=node, start=round(t, 6),
+                                                 end=round(stop, 6), mode=o.mode))
+                t = stop + float(rng.exponential(o.mean_on_s))
+    comms = s.comms.model_copy(update={"dropouts": windows, "outages": []})
+    return s.model_copy(update={"comms": comms})
+
+
+def schedule_of(s: Scenario) -> DropoutSchedule:
+    """The dropout schedule of a scenario (outages must have been expanded)."""
+    return DropoutSchedule(tuple(
+        DropoutWindow(d.start, d.end, d.node, tuple(d.link) if d.link else None,  # type: ignore[arg-type]
+                      (d.mode or "tx") if d.node is not None else None)
+        for d in s.comms.dropouts))
+
+
+# --- the world -----------------------------------------------------------------------------
+def link_losses(s: Scenario, streams: Streams) -> tuple[
+        dict[tuple[str, str], LossModel], dict[tuple[str, str], Any]]:
+    """A loss model for every directed link: ``comms.loss``, overridden by ``comms.links``."""
+    ids = s.agents.ids()
+    configs: dict[tuple[str, str], Any] = {(a, b): s.comms.loss for a in ids for b in ids
+                                           if a != b}
+    for link in s.comms.links:
+        configs[(link.src, link.dst)] = link.loss
+    models: dict[tuple[str, str], LossModel] = {}
+    for (a, b), cfgs in configs.items():
+        parts = [LOSS_MODELS[c.kind](c, streams.get(f"loss/{a}->{b}/{k}"), s.comms.phy)
+                 for k, c in enumerate(cfgs)]
+        models[(a, b)] = parts[0] if len(parts) == 1 else CompositeLoss(tuple(parts))
+    return models, configs
+
+
+def build_world(s: Scenario) -> World:
+    """A World ready to run for scenario ``s`` (outages already expanded)."""
+    ids = s.agents.ids()
+    kinds = {a.id: a.vehicle for a in s.agents.list} if s.agents.list else dict.fromkeys(
+        ids, s.agents.vehicle)
+    moving = [i for i in ids if kinds[i] != "static"]
+    if moving:
+        raise BuildError(
+            f"agents {', '.join(moving)} use vehicle 'odysseus', whose dynamics, estimation and "
+            "formation are not wired into runs yet; set agents.vehicle (or the agent's "
+            "vehicle) to 'static' for a comms-only run")
+    world = World(s.name, s.seed, s.duration, ids)
+    world.schedule = schedule_of(s)
+    positions = start_positions(s)
+    c = s.comms
+    encoding = ENCODINGS[c.message_encoding]()
+    losses, _ = link_losses(s, world.streams)
+    channel = Channel(
+        world.env, ids, positions.__getitem__, sound_speed_of(c.sound_speed), losses,
+        world.schedule, world.hooks, collisions=COLLISIONS[c.collisions],
+        half_duplex=c.half_duplex, budget=_budget(c.phy),
+        sinr_threshold_db=c.phy.sinr_threshold_db, encoding=encoding,
+        payload_noise_var=c.payload_noise_var, rng=world.streams.get("channel"))
+    world.channel = channel
+    mac = MACS[c.mac.kind](c.mac, len(ids))
+    phases = {a.id: a.broadcast_phase for a in s.agents.list or [] if a.broadcast_phase is not None}
+    for index, node in enumerate(ids):
+        modem = Modem(world.env, node, index, channel, mac, c.byte_rate, c.preamble_s,
+                      c.queue_size, world.schedule, world.hooks, end_s=s.duration)
+        world.modems[node] = modem
+        phase_cfg = phases.get(node, c.broadcast_phase)
+        phase = (float(world.streams.get(f"phase/{node}").uniform(0.0, c.broadcast_period))
+                 if phase_cfg == "random" else float(phase_cfg))
+        rng = world.streams.get(f"traffic/{node}")
+        times = (periodic_times(c.broadcast_period, phase, c.jitter, rng)
+                 if c.traffic == "periodic" else poisson_times(c.broadcast_period, phase, rng))
+        here = positions[node]
+
+        def message_of(t: float, p: tuple[float, float, float] = here) -> PositionMessage:
+            return PositionMessage(t, p[0], p[1], p[2])
+
+        world.broadcasters[node] = Broadcaster(
+            world.env, node, modem, times, message_of, encoding, c.frame_bytes,
+            c.header_bytes, world.packet_ids, s.duration)
+    return world

@@ -1,0 +1,481 @@
+"""The scenario file's schema: frozen pydantic models, unknown keys rejected.
+
+Lives here: one model per section of a scenario (CONTRACT.md, "Scenario file"), each field with
+its default, its bounds and a description, and the checks that span sections
+(``cross_check``: links and dropouts naming unknown nodes, a frame too small for the message,
+TDMA slots too short). Not here: reading YAML and locating errors in it (``load.py``) or
+building the world (``build.py``).
+
+Every model is frozen and forbids unknown keys, so a scenario object is valid from construction
+and a typo is an error with a "did you mean" hint, never a silently ignored key.
+"""
+
+from __future__ import annotations
+
+import builtins
+import math
+from typing import Annotated, Any, Literal
+
+from pydantic import (
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    PlainSerializer,
+    field_validator,
+    model_validator,
+)
+
+from acomms_sim.scenario.vehicle_schema import ControlConfig, VehicleConfig
+
+NonNeg = Annotated[float, Field(ge=0)]
+Pos = Annotated[float, Field(gt=0)]
+Prob = Annotated[float, Field(ge=0, le=1)]
+Vec3 = tuple[float, float, float]
+
+
+class Strict(BaseModel):
+    """Base of every section: frozen, unknown keys are errors."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+
+# --- loss models ---------------------------------------------------------------------------
+class NoneLossConfig(Strict):
+    """No loss: every reception survives."""
+
+    kind: Literal["none"] = "none"
+
+
+class BernoulliLossConfig(Strict):
+    """Independent loss with probability ``p`` (cause random_loss)."""
+
+    kind: Literal["bernoulli"]
+    p: Prob = Field(description="loss probability per reception")
+
+
+class GilbertElliottLossConfig(Strict):
+    """Two-state burst loss (cause burst_loss); give p_gb/p_bg or mean_loss/mean_burst."""
+
+    kind: Literal["gilbert_elliott"]
+    p_gb: Prob = Field(description="P(good -> bad) per packet")
+    p_bg: Prob = Field(description="P(bad -> good) per packet")
+    loss_good: Prob = Field(0.0, description="loss probability in the good state (1 - k)")
+    loss_bad: Prob = Field(1.0, description="loss probability in the bad state (1 - h)")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _from_mean(cls, data: Any) -> Any:
+        if isinstance(data, dict) and ("mean_loss" in data or "mean_burst" in data):
+            data = dict(data)
+            mean_loss = data.pop("mean_loss", None)
+            mean_burst = data.pop("mean_burst", None)
+            if mean_loss is None or mean_burst is None:
+                raise ValueError("mean_loss and mean_burst go together")
+            if "p_gb" in data or "p_bg" in data:
+                raise ValueError("give either p_gb/p_bg or mean_loss/mean_burst, not both")
+            if not (0.0 <= float(mean_loss) < 1.0):
+                raise ValueError("mean_loss must be in [0, 1)")
+            if float(mean_burst) < 1.0:
+                raise ValueError("mean_burst must be >= 1 packet")
+            r = 1.0 / float(mean_burst)
+            data["p_bg"] = r
+            data["p_gb"] = r * float(mean_loss) / (1.0 - float(mean_loss))
+            data.setdefault("loss_good", 0.0)
+            data.setdefault("loss_bad", 1.0)
+        return data
+
+    @model_validator(mode="after")
+    def _moves(self) -> GilbertElliottLossConfig:
+        if self.p_gb + self.p_bg <= 0:
+            raise ValueError("p_gb + p_bg must be > 0")
+        return self
+
+
+class RangeLossConfig(Strict):
+    """Receptions beyond ``max_range`` are lost (cause range)."""
+
+    kind: Literal["range"]
+    max_range: Pos = Field(description="m")
+
+
+class SnrLossConfig(Strict):
+    """Sonar-equation SNR against a threshold or a PER curve (cause snr); unset terms are
+    taken from ``comms.phy``."""
+
+    kind: Literal["snr"]
+    source_level_db: float | None = Field(None, description="dB re uPa @ 1 m")
+    frequency_khz: Pos | None = None
+    bandwidth_khz: Pos | None = None
+    spreading: Annotated[float, Field(ge=0, le=3)] | None = None
+    shipping: Prob | None = None
+    wind_mps: NonNeg | None = None
+    threshold_db: float = Field(8.0, description="step PER: lost below this SNR")
+    per_curve: list[tuple[float, Prob]] | None = Field(
+        None, description="[[snr_db, per], ...] in increasing SNR, interpolated linearly")
+
+    @field_validator("per_curve")
+    @classmethod
+    def _increasing(cls, v: list[tuple[float, float]] | None) -> Any:
+        if v is not None:
+            if len(v) < 2:
+                raise ValueError("a PER curve needs at least two points")
+            snrs = [p[0] for p in v]
+            if any(b <= a for a, b in zip(snrs, snrs[1:], strict=False)):
+                raise ValueError("PER curve SNR points must increase")
+        return v
+
+
+LossConfig = Annotated[
+    NoneLossConfig | BernoulliLossConfig | GilbertElliottLossConfig | RangeLossConfig
+    | SnrLossConfig,
+    Field(discriminator="kind"),
+]
+
+
+def _as_list(v: Any) -> Any:
+    """A single loss model may be written as a mapping; inside it is always a list."""
+    return [v] if isinstance(v, dict | BaseModel) else v
+
+
+def _single(v: list[Any]) -> Any:
+    return v[0] if len(v) == 1 else v
+
+
+LossSpec = Annotated[list[LossConfig], BeforeValidator(_as_list), PlainSerializer(
+    _single, when_used="always"), Field(min_length=1)]
+
+
+# --- MAC, propagation, PHY -----------------------------------------------------------------
+class AlohaConfig(Strict):
+    """Pure ALOHA: send as soon as idle."""
+
+    kind: Literal["aloha"] = "aloha"
+
+
+class TdmaConfig(Strict):
+    """One slot per node in agent order."""
+
+    kind: Literal["tdma"]
+    slot_s: Pos = Field(description="s, should be >= airtime + largest propagation delay")
+    guard_s: NonNeg = Field(0.0, description="s, idle time after each slot")
+    offset_s: NonNeg = Field(0.0, description="s, start of the first cycle")
+
+
+MacConfig = Annotated[AlohaConfig | TdmaConfig, Field(discriminator="kind")]
+
+
+class ConstantSoundSpeed(Strict):
+    kind: Literal["constant"]
+    value: Pos = 1500.0
+
+
+class MackenzieSoundSpeed(Strict):
+    """Mackenzie (1981) from the water's temperature, salinity and depth."""
+
+    kind: Literal["mackenzie"]
+    temperature_c: Annotated[float, Field(ge=-2, le=40)] = 10.0
+    salinity_ppt: Annotated[float, Field(ge=0, le=45)] = 35.0
+    depth_m: Annotated[float, Field(ge=0, le=12000)] = 10.0
+
+
+SoundSpeedConfig = (
+    Pos | Annotated[ConstantSoundSpeed | MackenzieSoundSpeed, Field(discriminator="kind")])
+
+
+class PhyConfig(Strict):
+    """The acoustic link budget shared by ``collisions: sinr`` and unset snr-loss terms."""
+
+    source_level_db: float = Field(180.0, description="dB re uPa @ 1 m")
+    frequency_khz: Pos = 25.0
+    bandwidth_khz: Pos = 5.0
+    spreading: Annotated[float, Field(ge=0, le=3)] = 1.5
+    shipping: Prob = 0.5
+    wind_mps: NonNeg = 5.0
+    sinr_threshold_db: float = Field(8.0, description="ns-3 UanPhyPerGenDefault's default")
+
+
+class LinkConfig(Strict):
+    """Overrides for one directed link."""
+
+    src: str
+    dst: str
+    loss: LossSpec
+
+
+class DropoutConfig(Strict):
+    """A window: ``node`` (with ``mode``) or ``link: [src, dst]``; ``end`` omitted = open."""
+
+    node: str | None = None
+    link: tuple[str, str] | None = None
+    start: NonNeg = 0.0
+    end: NonNeg | None = None
+    mode: Literal["tx", "rx", "both"] | None = None
+
+    @model_validator(mode="after")
+    def _shape(self) -> DropoutConfig:
+        if (self.node is None) == (self.link is None):
+            raise ValueError("a dropout names exactly one of node or link")
+        if self.link is not None and self.mode is not None:
+            raise ValueError("mode applies to node windows only")
+        if self.end is not None and self.end <= self.start:
+            raise ValueError(f"ends ({self.end}) before it starts ({self.start})")
+        return self
+
+
+class OutageConfig(Strict):
+    """A random outage generator: each listed node alternates exponential on (talking) and off
+    (silent) periods with the given means; expanded into explicit dropout windows."""
+
+    kind: Literal["exponential"] = "exponential"
+    nodes: list[str] | Literal["all"] = "all"
+    mean_on_s: Pos = Field(description="mean time between outages (s)")
+    mean_off_s: Pos = Field(description="mean outage length (s)")
+    mode: Literal["tx", "rx", "both"] = "tx"
+    start: NonNeg = 0.0
+    end: NonNeg | None = None
+
+
+class CommsConfig(Strict):
+    """The acoustic link layer."""
+
+    byte_rate: Pos = Field(100.0, description="bytes/s on air")
+    header_bytes: Annotated[int, Field(ge=0)] = 0
+    preamble_s: NonNeg = 0.0
+    sound_speed: SoundSpeedConfig = 1500.0
+    broadcast_period: Pos = 1.0
+    broadcast_phase: NonNeg | Literal["random"] = "random"
+    jitter: NonNeg = 0.0
+    frame_bytes: Annotated[int, Field(gt=0)] | None = None
+    traffic: Literal["periodic", "poisson"] = "periodic"
+    message_encoding: Literal["compact", "float64"] = "compact"
+    payload_noise_var: NonNeg = 0.0
+    mac: MacConfig = AlohaConfig()
+    collisions: bool | Literal["sinr"] = True
+    half_duplex: bool = True
+    loss: LossSpec = [NoneLossConfig()]
+    links: list[LinkConfig] = []
+    dropouts: list[DropoutConfig] = []
+    outages: list[OutageConfig] = []
+    queue_size: Annotated[int, Field(ge=1)] = 16
+    phy: PhyConfig = PhyConfig()
+
+    @model_validator(mode="after")
+    def _jitter(self) -> CommsConfig:
+        if self.jitter >= self.broadcast_period:
+            raise ValueError(f"jitter ({self.jitter}) must be shorter than broadcast_period "
+                             f"({self.broadcast_period})")
+        return self
+
+
+# --- agents, target, the rest --------------------------------------------------------------
+VehicleKind = Literal["odysseus", "static"]
+
+
+class AgentConfig(Strict):
+    id: str
+    start: Vec3 | None = Field(None, description="[x, y, z] m; default: on the circle")
+    vehicle: VehicleKind = "odysseus"
+    broadcast_phase: NonNeg | Literal["random"] | None = None
+
+
+class AgentsConfig(Strict):
+    """``count`` agents auv1..auvN evenly on the tracking circle, or an explicit ``list``."""
+
+    count: Annotated[int, Field(ge=1, le=64)] | None = None
+    vehicle: VehicleKind = "odysseus"
+    list: builtins.list[AgentConfig] | None = None
+
+    @model_validator(mode="after")
+    def _one(self) -> AgentsConfig:
+        if (self.count is None) == (self.list is None):
+            raise ValueError("give exactly one of agents.count or agents.list")
+        if self.list is not None:
+            ids = [a.id for a in self.list]
+            dup = sorted({i for i in ids if ids.count(i) > 1})
+            if dup:
+                raise ValueError(f"duplicate agent ids: {dup}")
+            if "target" in ids:
+                raise ValueError("'target' is reserved for the tracked target")
+            if not ids:
+                raise ValueError("agents.list is empty")
+        return self
+
+    def ids(self) -> builtins.list[str]:
+        """Agent ids in agent order."""
+        if self.list is not None:
+            return [a.id for a in self.list]
+        return [f"auv{k + 1}" for k in range(self.count or 0)]
+
+
+class Segment(Strict):
+    duration: Pos
+    speed: Annotated[float, Field(ge=0, le=14)]
+    heading_deg: float | None = Field(None, description="compass; omitted: keep the current one")
+    turn_rate_deg_s: float = 0.0
+
+
+class TargetMotion(Strict):
+    """The target's path: still | segments | waypoints | random."""
+
+    kind: Literal["still", "segments", "waypoints", "random"] = "still"
+    segments: list[Segment] = []
+    waypoints: list[Vec3] = []
+    speed: Annotated[float, Field(ge=0, le=14)] = 0.5
+    max_speed: Annotated[float, Field(gt=0, le=14)] = 1.0
+    max_turn_rate_deg_s: Pos = 10.0
+    mean_speed: Annotated[float, Field(ge=0, le=14)] = 0.5
+    reversion_s: Pos = 30.0
+
+    @model_validator(mode="after")
+    def _needs(self) -> TargetMotion:
+        if self.kind == "segments" and not self.segments:
+            raise ValueError("kind segments needs a non-empty segments list")
+        if self.kind == "waypoints" and not self.waypoints:
+            raise ValueError("kind waypoints needs a non-empty waypoints list")
+        return self
+
+
+class TargetConfig(Strict):
+    start: Vec3 = (0.0, 0.0, -10.0)
+    motion: TargetMotion = TargetMotion()
+
+
+class FormationConfig(Strict):
+    radius: Pos = Field(10.0, description="m, the tracking circle")
+    strategy: Literal["paper_score", "assignment"] = "paper_score"
+    rate_hz: Pos = 1.0
+    candidates: Annotated[int, Field(ge=3)] = 72
+    collision_distance: Pos = 1.0
+
+
+class EstimationConfig(Strict):
+    motion_model: Literal["constant_velocity", "closed_loop"] = "constant_velocity"
+    dt: Pos = 0.05
+
+
+class OutputConfig(Strict):
+    state_rate: Pos = Field(10.0, description="Hz at which states.parquet is sampled")
+
+
+class Scenario(Strict):
+    """A whole scenario file."""
+
+    version: Literal[1] = 1
+    name: str = "scenario"
+    description: str = ""
+    seed: Annotated[int, Field(ge=0)] = 1
+    duration: Pos = 400.0
+    target: TargetConfig | None = None
+    agents: AgentsConfig
+    vehicle: VehicleConfig = VehicleConfig()
+    control: ControlConfig = ControlConfig()
+    estimation: EstimationConfig = EstimationConfig()
+    formation: FormationConfig = FormationConfig()
+    comms: CommsConfig = CommsConfig()
+    output: OutputConfig = OutputConfig()
+
+
+# --- checks across sections ----------------------------------------------------------------
+Loc = tuple[str | int, ...]
+
+
+def encoded_size_bytes(encoding: str) -> int:
+    """Bytes of the own-position message in ``encoding``."""
+    from acomms_sim.link.packet import CompactEncoding, Float64Encoding
+
+    return (CompactEncoding() if encoding == "compact" else Float64Encoding()).size_bytes()
+
+
+def cross_check(s: Scenario) -> tuple[list[tuple[Loc, str]], list[tuple[Loc, str]]]:
+    """Errors and warnings that need more than one section, each with its key path."""
+    errors: list[tuple[Loc, str]] = []
+    warnings: list[tuple[Loc, str]] = []
+    ids = s.agents.ids()
+    known = set(ids)
+    hint = f"(expected one of {', '.join(ids)})"
+    c = s.comms
+    for i, link in enumerate(c.links):
+        for key in ("src", "dst"):
+            if getattr(link, key) not in known:
+                errors.append((("comms", "links", i, key),
+                               f"unknown node {getattr(link, key)!r} {hint}"))
+        if link.src == link.dst:
+            errors.append((("comms", "links", i), "a link joins two different nodes"))
+    for i, d in enumerate(c.dropouts):
+        if d.node is not None and d.node not in known:
+            errors.append((("comms", "dropouts", i, "node"), f"unknown node {d.node!r} {hint}"))
+        if d.link is not None:
+            for j, n in enumerate(d.link):
+                if n not in known:
+                    errors.append((("comms", "dropouts", i, "link", j),
+                                   f"unknown node {n!r} {hint}"))
+        if d.start >= s.duration:
+            warnings.append((("comms", "dropouts", i, "start"),
+                             f"starts at {d.start} s, after the run ends ({s.duration} s)"))
+    for i, o in enumerate(c.outages):
+        if o.nodes != "all":
+            for j, n in enumerate(o.nodes):
+                if n not in known:
+                    errors.append((("comms", "outages", i, "nodes", j),
+                                   f"unknown node {n!r} {hint}"))
+        if o.end is not None and o.end <= o.start:
+            errors.append((("comms", "outages", i, "end"),
+                           f"ends ({o.end}) before it starts ({o.start})"))
+    if s.agents.list is not None:
+        for i, a in enumerate(s.agents.list):
+            if a.id in ("", "target"):
+                errors.append((("agents", "list", i, "id"), "not a valid node id"))
+    size = encoded_size_bytes(c.message_encoding)
+    if c.frame_bytes is not None and c.frame_bytes < size:
+        errors.append((("comms", "frame_bytes"),
+                       f"a {c.message_encoding} position message is {size} bytes and does not "
+                       f"fit a {c.frame_bytes}-byte frame (expected >= {size})"))
+    if isinstance(c.mac, TdmaConfig):
+        payload = c.frame_bytes if c.frame_bytes is not None else size
+        airtime = (c.header_bytes + payload) / c.byte_rate + c.preamble_s
+        need = airtime + max_span_m(s) / sound_speed_of(c.sound_speed)
+        if c.mac.slot_s < need - 1e-12:
+            warnings.append((("comms", "mac", "slot_s"),
+                             f"slot_s {c.mac.slot_s} s is shorter than airtime {airtime:.4g} s + "
+                             f"largest propagation delay: {need:.4g} s; packets may collide"))
+        frame = len(ids) * (c.mac.slot_s + c.mac.guard_s)
+        if frame > c.broadcast_period * (1 + 1e-9):
+            warnings.append((("comms", "mac"),
+                             f"a TDMA cycle ({frame:.4g} s) is longer than broadcast_period "
+                             f"({c.broadcast_period} s): queues will fill"))
+    return errors, warnings
+
+
+def sound_speed_of(cfg: SoundSpeedConfig) -> float:
+    """The sound speed (m/s) a ``comms.sound_speed`` setting gives."""
+    from acomms_sim.link.propagation.sound_speed import mackenzie
+
+    if isinstance(cfg, MackenzieSoundSpeed):
+        return mackenzie(cfg.temperature_c, cfg.salinity_ppt, cfg.depth_m)
+    if isinstance(cfg, ConstantSoundSpeed):
+        return cfg.value
+    return float(cfg)
+
+
+def start_positions(s: Scenario) -> dict[str, Vec3]:
+    """Every agent's start: as given, or evenly on the tracking circle around the target's start
+    (agent k at compass bearing 360 k / N, at the target's depth)."""
+    centre = s.target.start if s.target is not None else TargetConfig().start
+    ids = s.agents.ids()
+    given = {a.id: a.start for a in s.agents.list or [] if a.start is not None}
+    out: dict[str, Vec3] = {}
+    for k, agent_id in enumerate(ids):
+        if agent_id in given:
+            out[agent_id] = given[agent_id]  # type: ignore[assignment]
+            continue
+        bearing = 2 * math.pi * k / len(ids)
+        out[agent_id] = (centre[0] + s.formation.radius * math.sin(bearing),
+                         centre[1] + s.formation.radius * math.cos(bearing), centre[2])
+    return out
+
+
+def max_span_m(s: Scenario) -> float:
+    """The largest distance between two agents' start positions (m)."""
+    pts = list(start_positions(s).values())
+    return max((math.dist(a, b) for a in pts for b in pts), default=0.0)

@@ -1,0 +1,227 @@
+"""Trace sinks: where link-layer records go (a JSON Lines file, memory, running counters).
+
+Lives here: ``JsonlSink`` (trace.jsonl exactly as CONTRACT.md says, streamed with bounded
+memory, flushed at least once a second of wall time and at close), ``MemorySink`` (records in
+lists, for tests and the Python API) and ``CommsCounter`` (the comms figures of metrics.json,
+kept as running sums so memory does not grow with the run). Not here: reading traces back
+(``read.py``).
+
+No wall-clock time is ever written: the same scenario and seed give a byte-identical file.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections import Counter, defaultdict
+from pathlib import Path
+from typing import IO, Any
+
+from acomms_sim.trace.records import DropRecord, RxRecord, TxRecord
+
+SCHEMA = "acomms-sim.trace/1"
+
+
+def _f(x: float) -> str:
+    """A float as JSON: the shortest repr that round-trips (never numpy's repr)."""
+    x = float(x)
+    if not math.isfinite(x):
+        return "null"
+    return repr(x)
+
+
+class JsonlSink:
+    """Writes trace.jsonl: a header line, then one line per record, in the order received.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file (created or truncated).
+    header : dict
+        Fields of line 1 after ``schema`` (``scenario, seed, nodes, byte_rate, sound_speed``, ...).
+    flush_every_s : float
+        Wall-clock seconds between flushes (the file is readable while a run goes).
+    """
+
+    def __init__(self, path: str | Path, header: dict[str, Any],
+                 flush_every_s: float = 1.0) -> None:
+        self.path = Path(path)
+        self._fh: IO[str] | None = open(self.path, "w", encoding="utf-8", newline="\n")
+        self._flush_every = flush_every_s
+        self._last_flush = time.monotonic()
+        self._names: dict[str, str] = {}
+        self._buf: list[str] = []
+        self._fh.write(json.dumps({"schema": SCHEMA, **header}) + "\n")
+        self.records = 0
+
+    def _n(self, node: str) -> str:
+        name = self._names.get(node)
+        if name is None:
+            name = self._names[node] = json.dumps(node)
+        return name
+
+    def _write(self, line: str) -> None:
+        # Lines are gathered and written in batches: one write call per line costs as much as
+        # formatting it. The batch is bounded, and the clock is read once per batch.
+        buf = self._buf
+        buf.append(line)
+        if len(buf) >= 512:
+            self._drain()
+
+    def _drain(self) -> None:
+        assert self._fh is not None, "the sink is closed"
+        self.records += len(self._buf)
+        self._fh.write("".join(self._buf))
+        self._buf.clear()
+        now = time.monotonic()
+        if now - self._last_flush >= self._flush_every:
+            self._fh.flush()
+            self._last_flush = now
+
+    def tx(self, r: TxRecord) -> None:
+        self._write(f'{{"t": {_f(r.t)}, "ev": "tx", "pkt": {r.pkt}, "src": {self._n(r.src)}, '
+                    f'"bytes": {r.bytes}, "t_end": {_f(r.t_end)}, "msg": {json.dumps(r.msg)}, '
+                    f'"t_gen": {_f(r.t_gen)}}}\n')
+
+    def rx(self, r: RxRecord) -> None:
+        cause = "null" if r.cause is None else f'"{r.cause}"'
+        snr = "null" if r.snr_db is None else _f(r.snr_db)
+        names = self._names
+        src = names.get(r.src) or self._n(r.src)
+        dst = names.get(r.dst) or self._n(r.dst)
+        # t, t_start, dist_m and delay_s are Python floats from the channel: repr is exact JSON.
+        self._write(f'{{"t": {r.t!r}, "ev": "rx", "pkt": {r.pkt}, "src": {src}, '
+                    f'"dst": {dst}, "t_start": {r.t_start!r}, '
+                    f'"dist_m": {r.dist_m!r}, "delay_s": {r.delay_s!r}, '
+                    f'"outcome": "{r.outcome}", "cause": {cause}, "snr_db": {snr}}}\n')
+
+    def drop(self, r: DropRecord) -> None:
+        self._write(f'{{"t": {_f(r.t)}, "ev": "drop", "pkt": {r.pkt}, "src": {self._n(r.src)}, '
+                    f'"cause": "{r.cause}", "bytes": {r.bytes}}}\n')
+
+    def flush(self) -> None:
+        """Write out what is gathered and flush the file."""
+        if self._fh is not None:
+            self._drain()
+            self._fh.flush()
+
+    def close(self) -> None:
+        if self._fh is not None:
+            self._drain()
+            self._fh.close()
+            self._fh = None
+
+    def __enter__(self) -> JsonlSink:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+class MemorySink:
+    """Keeps every record in lists: ``tx``, ``rx`` and ``drop`` attributes are the records."""
+
+    def __init__(self) -> None:
+        self.txs: list[TxRecord] = []
+        self.rxs: list[RxRecord] = []
+        self.drops: list[DropRecord] = []
+
+    def tx(self, r: TxRecord) -> None:
+        self.txs.append(r)
+
+    def rx(self, r: RxRecord) -> None:
+        self.rxs.append(r)
+
+    def drop(self, r: DropRecord) -> None:
+        self.drops.append(r)
+
+
+class CommsCounter:
+    """Running totals for the ``comms`` section of metrics.json (CONTRACT.md).
+
+    Latency of a delivered reception is ``t_rx_end - t_gen`` of its packet. The age of
+    information of a receiver about a sender is ``t - g(t)``, ``g`` the largest generation time
+    among that sender's packets delivered to it by ``t`` (0 before the first: agents start
+    knowing each other's initial state), averaged exactly over ``[0, duration]`` and over ordered
+    pairs. Channel utilisation is the total airtime divided by the duration.
+
+    Parameters
+    ----------
+    nodes : list of str
+    duration : float
+        s, the run's length (AoI and utilisation are over ``[0, duration]``).
+    """
+
+    def __init__(self, nodes: list[str], duration: float) -> None:
+        self.nodes = list(nodes)
+        self.duration = float(duration)
+        self.packets_sent = 0
+        self.receptions = 0
+        self.delivered = 0
+        self.lost_by_cause: Counter[str] = Counter()
+        self.drops_by_cause: Counter[str] = Counter()
+        self.airtime_s = 0.0
+        self._latency_sum = 0.0
+        self._t_gen: dict[int, float] = {}
+        self._pending: dict[int, int] = {}
+        self._fanout = max(len(self.nodes) - 1, 0)
+        # (dst, src) -> [time of last change of g, g, integral of g up to that time]
+        self._aoi: dict[tuple[str, str], list[float]] = defaultdict(lambda: [0.0, 0.0, 0.0])
+
+    def tx(self, r: TxRecord) -> None:
+        self.packets_sent += 1
+        self.airtime_s += r.t_end - r.t
+        if self._fanout:
+            self._t_gen[r.pkt] = r.t_gen
+            self._pending[r.pkt] = self._fanout
+
+    def rx(self, r: RxRecord) -> None:
+        self.receptions += 1
+        t_gen = self._t_gen.get(r.pkt, r.t_start - r.delay_s)
+        left = self._pending.get(r.pkt, 1) - 1
+        if left <= 0:
+            self._pending.pop(r.pkt, None)
+            self._t_gen.pop(r.pkt, None)
+        else:
+            self._pending[r.pkt] = left
+        if r.cause is not None:
+            self.lost_by_cause[r.cause] += 1
+            return
+        self.delivered += 1
+        self._latency_sum += r.t - t_gen
+        if r.t <= self.duration:
+            state = self._aoi[(r.dst, r.src)]
+            if t_gen > state[1]:
+                state[2] += state[1] * (r.t - state[0])
+                state[0], state[1] = r.t, t_gen
+
+    def drop(self, r: DropRecord) -> None:
+        self.drops_by_cause[r.cause] += 1
+
+    def aoi_mean_s(self) -> float | None:
+        """Mean age of information over ordered pairs and ``[0, duration]``."""
+        T = self.duration
+        pairs = [(d, s) for d in self.nodes for s in self.nodes if d != s]
+        if not pairs or T <= 0:
+            return None
+        total = 0.0
+        for pair in pairs:
+            t_last, g, integral = self._aoi.get(pair, (0.0, 0.0, 0.0))
+            integral += g * (T - t_last)
+            total += (T * T / 2.0 - integral) / T
+        return total / len(pairs)
+
+    def as_dict(self) -> dict[str, Any]:
+        """The ``comms`` section of metrics.json."""
+        return {
+            "packets_sent": self.packets_sent,
+            "receptions": self.receptions,
+            "delivered": self.delivered,
+            "pdr": self.delivered / self.receptions if self.receptions else 0.0,
+            "lost_by_cause": dict(sorted(self.lost_by_cause.items())),
+            "drops_by_cause": dict(sorted(self.drops_by_cause.items())),
+            "latency_mean_s": self._latency_sum / self.delivered if self.delivered else None,
+            "aoi_mean_s": self.aoi_mean_s(),
+            "channel_utilization": self.airtime_s / self.duration if self.duration > 0 else 0.0,
+        }

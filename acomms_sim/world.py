@@ -1,0 +1,141 @@
+"""The World: the SimPy environment, the random streams, the link layer and the nodes.
+
+Lives here: ``Streams`` (every random draw of a run comes from a named
+``numpy.random.Generator`` derived from the run's seed), ``World`` (the container the scenario
+builder fills, and ``run``, which advances simulated time in chunks so that a progress bar can
+be drawn and an interrupt honoured between chunks) and ``RunStats``. Not here: building a world
+from a scenario (``scenario/build.py``), or writing outputs (the sinks, the CLI).
+
+Streams are keyed by name, not by order of creation, so adding a component never shifts the
+draws of another (SimPy's "defense of design"; ns-3's ``AssignStreams``).
+"""
+
+from __future__ import annotations
+
+import time
+import zlib
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+import simpy
+
+from acomms_sim.link.channel import Channel
+from acomms_sim.link.hooks import TraceHooks
+from acomms_sim.link.loss.schedule import DropoutSchedule
+from acomms_sim.link.modem import Modem
+from acomms_sim.link.traffic import Broadcaster, PacketIds
+
+
+class Streams:
+    """Named, independent random streams derived from one seed.
+
+    Examples
+    --------
+    >>> a = Streams(1).get("loss/auv1->auv2").random()
+    >>> b = Streams(1).get("loss/auv1->auv2").random()
+    >>> a == b
+    True
+    """
+
+    def __init__(self, seed: int) -> None:
+        self.seed = int(seed)
+
+    def get(self, name: str) -> np.random.Generator:
+        """The stream called ``name`` (the same name always gives the same stream)."""
+        key = zlib.crc32(name.encode("utf-8"))
+        return np.random.default_rng(np.random.SeedSequence(self.seed, spawn_key=(key,)))
+
+
+class CountingEnvironment(simpy.Environment):
+    """A SimPy environment that counts the events it processes (``metrics.runtime.events``)."""
+
+    def __init__(self, initial_time: float = 0.0) -> None:
+        super().__init__(initial_time)
+        self.events_processed = 0
+
+    def step(self) -> None:
+        self.events_processed += 1
+        super().step()
+
+
+@dataclass
+class RunStats:
+    """What a run cost: wall time, simulated time reached, events processed."""
+
+    wall_s: float
+    sim_time_s: float
+    events: int
+    interrupted: bool
+
+    @property
+    def realtime_factor(self) -> float:
+        """Simulated seconds per wall second."""
+        return self.sim_time_s / self.wall_s if self.wall_s > 0 else float("inf")
+
+
+@dataclass
+class World:
+    """Everything a run needs, wired by the scenario builder.
+
+    Parameters
+    ----------
+    name : str
+        The scenario's name.
+    seed : int
+    duration : float
+        s; the run covers ``[0, duration]``, then packets still on air are resolved.
+    nodes : list of str
+        Node ids in agent order.
+    """
+
+    name: str
+    seed: int
+    duration: float
+    nodes: list[str]
+    env: CountingEnvironment = field(default_factory=CountingEnvironment)
+    hooks: TraceHooks = field(default_factory=TraceHooks)
+    streams: Streams = field(init=False)
+    schedule: DropoutSchedule = field(default_factory=DropoutSchedule)
+    channel: Channel | None = None
+    modems: dict[str, Modem] = field(default_factory=dict)
+    broadcasters: dict[str, Broadcaster] = field(default_factory=dict)
+    packet_ids: PacketIds = field(default_factory=PacketIds)
+    starters: list[Callable[[World], None]] = field(default_factory=list)
+    """Called once when the run starts (agent processes register themselves here)."""
+
+    def __post_init__(self) -> None:
+        self.streams = Streams(self.seed)
+
+    def run(self, *, on_progress: Callable[[float], None] | None = None,
+            should_stop: Callable[[], bool] | None = None, chunk_s: float = 1.0) -> RunStats:
+        """Simulate ``[0, duration]``, then resolve what is still on air.
+
+        Parameters
+        ----------
+        on_progress : callable, optional
+            Called with the simulated time after each chunk.
+        should_stop : callable, optional
+            Polled after each chunk; when it returns True the run stops where it is
+            (``RunStats.interrupted``).
+        chunk_s : float
+            Simulated seconds per chunk.
+        """
+        for start in self.starters:
+            start(self)
+        wall0 = time.perf_counter()
+        env = self.env
+        interrupted = False
+        t = env.now
+        while t < self.duration:
+            t = min(t + chunk_s, self.duration)
+            env.run(until=t)
+            if on_progress is not None:
+                on_progress(t)
+            if should_stop is not None and should_stop():
+                interrupted = True
+                break
+        if not interrupted:
+            env.run()  # drain: every packet on air gets all its receptions resolved
+        return RunStats(time.perf_counter() - wall0, min(env.now, self.duration),
+                        env.events_processed, interrupted)
