@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from acomms_sim.scenario.build import build_world, expand_outages
-from acomms_sim.scenario.load import dump_resolved, load_scenario
+from acomms_sim.scenario.load import check, dump_resolved, load_scenario
 from acomms_sim.scenario.schema import Scenario, sound_speed_of
 from acomms_sim.trace.sinks import CommsCounter, JsonlSink, MemorySink
 
@@ -125,7 +125,11 @@ def run(scenario: Scenario | str | Path, out: str | Path | None = None, *,
     >>> res.metrics["comms"]["receptions"] == 7 * res.metrics["comms"]["packets_sent"]
     True
     """
-    s = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    if isinstance(scenario, Scenario):
+        s = scenario
+        check(s)  # a Scenario built in Python has not met the cross-section checks yet
+    else:
+        s = load_scenario(scenario)
     s = expand_outages(s)
     out_dir = Path(out) if out is not None else None
     if out_dir is not None:

@@ -27,6 +27,7 @@ random stream and state do not depend on the other causes.
 from __future__ import annotations
 
 import math
+import typing
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
@@ -211,7 +212,7 @@ class Channel:
         return rec.power_db - 10.0 * math.log10(worst + 10.0 ** (self._noise_db / 10.0))
 
     def _on_last_bit(self, event: simpy.Event) -> None:
-        self._resolve(event.value)
+        self._resolve(typing.cast(Reception, event.value))
 
     def _resolve(self, rec: Reception) -> None:
         cause = rec.cause

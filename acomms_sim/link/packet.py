@@ -68,7 +68,8 @@ POSITION_FIELDS: tuple[FieldSpec, ...] = (
 class Encoding(Protocol):
     """Turns a ``PositionMessage`` into bytes and back."""
 
-    name: str
+    @property
+    def name(self) -> str: ...
 
     def encode(self, message: PositionMessage) -> bytes: ...
 

@@ -10,9 +10,10 @@ of mean ``period`` from ``phase``. Nothing is generated at or after the run's en
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Generator, Iterator
 from dataclasses import dataclass
 from itertools import count
+from typing import Any
 
 import numpy as np
 import simpy
@@ -84,7 +85,7 @@ class Broadcaster:
         self.end_s = end_s
         self.process = env.process(self._run())
 
-    def _run(self) -> Iterator[simpy.events.Event]:
+    def _run(self) -> Generator[simpy.events.Event, Any, None]:
         for t in self.times:
             if t >= self.end_s:
                 return

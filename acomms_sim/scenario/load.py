@@ -22,7 +22,7 @@ from typing import Any
 import yaml
 from pydantic import BaseModel, ValidationError
 
-from acomms_sim.scenario.schema import Scenario, cross_check
+from acomms_sim.scenario.schema import Scenario, cross_check, unknown_nodes
 
 BUNDLED_DIR = Path(__file__).resolve().parent.parent / "scenarios"
 
@@ -265,8 +265,6 @@ def _expected(err: dict[str, Any]) -> str:
         return f" (expected a number <= {ctx.get('le')})"
     if t == "less_than":
         return f" (expected a number < {ctx.get('lt')})"
-    if t == "union_tag_invalid":
-        return f" (expected kind: {ctx.get('expected_tags')})"
     if t == "literal_error":
         return f" (expected {ctx.get('expected')})"
     return ""
@@ -275,13 +273,13 @@ def _expected(err: dict[str, Any]) -> str:
 def _translate(exc: ValidationError, data: Any, marks: _Marks, filename: str,
                origin: dict[Path_, str]) -> list[Issue]:
     errs = exc.errors(include_url=False)
-    located = []
+    located: list[tuple[Path_, bool, Any]] = []
     for err in errs:
         path, found = _raw_path(data, err["loc"])
         located.append((path, found, err))
     # A union reports every branch; keep the branch that matches the input (drop type
     # mismatches at a path where a deeper or other error explains the problem).
-    keep = []
+    keep: list[tuple[Path_, bool, Any]] = []
     for path, found, err in located:
         if err["type"] in _MISMATCH and any(
                 p[: len(path)] == path and (o["type"] not in _MISMATCH or len(p) > len(path))
@@ -303,6 +301,18 @@ def _translate(exc: ValidationError, data: Any, marks: _Marks, filename: str,
             msg = f"unknown key {key!r}" + (f"; did you mean {close[0]!r}?" if close else "") + (
                 f" (expected one of: {', '.join(choices)})" if choices else "")
             at = marks.key.get(path, marks.value.get(path[:-1], (1, 1)))
+        elif t == "union_tag_invalid":
+            ctx = first.get("ctx") or {}
+            tags = [x.strip(" '") for x in str(ctx.get("expected_tags", "")).split(",")]
+            tag = str(ctx.get("tag"))
+            close = difflib.get_close_matches(tag, tags, n=1)
+            msg = f"unknown kind {tag!r}" + (f"; did you mean {close[0]!r}?" if close else "") + (
+                f" (expected one of: {', '.join(tags)})")
+            at = marks.value.get(path + ("kind",)) or marks.value.get(path, (1, 1))
+            path = path + ("kind",)
+        elif t == "union_tag_not_found":
+            msg = "missing key 'kind'"
+            at = marks.value.get(path, (1, 1))
         elif t == "missing":
             msg = f"missing required key {str(path[-1])!r}"
             at = marks.value.get(path[:-1], (1, 1))
@@ -349,11 +359,6 @@ def validate(data: dict[str, Any], marks: _Marks, filename: str,
              origin: dict[Path_, str] | None = None) -> tuple[Scenario, list[Issue]]:
     """Defaults and validation: the frozen ``Scenario``, and the warnings found."""
     origin = origin or {}
-    try:
-        scenario = Scenario.model_validate(data)
-    except ValidationError as exc:
-        raise ScenarioError(_translate(exc, data, marks, filename, origin)) from None
-
     def issue(loc: Path_, msg: str) -> Issue:
         src = _override_origin(loc, origin)
         if src is not None:
@@ -361,10 +366,28 @@ def validate(data: dict[str, Any], marks: _Marks, filename: str,
         at = marks.value.get(loc) or marks.key.get(loc) or (1, 1)
         return Issue(filename, at[0], at[1], _dotted(loc), msg)
 
+    try:
+        scenario = Scenario.model_validate(data)
+    except ValidationError as exc:
+        issues = _translate(exc, data, marks, filename, origin)
+        # Report unknown node names too, so that one pass shows every problem.
+        issues += [issue(loc, msg) for loc, msg in unknown_nodes(data)]
+        issues.sort(key=lambda i: (i.file != filename, i.line, i.col))
+        raise ScenarioError(issues) from None
+
     errors, warns = cross_check(scenario)
     if errors:
         raise ScenarioError([issue(loc, msg) for loc, msg in errors])
     return scenario, [issue(loc, msg) for loc, msg in warns]
+
+
+def check(scenario: Scenario, filename: str = "<scenario>") -> list[Issue]:
+    """Run the cross-section checks on a Scenario built in Python (no file positions): raise
+    ``ScenarioError`` on errors, return the warnings."""
+    errors, warns = cross_check(scenario)
+    if errors:
+        raise ScenarioError([Issue(filename, 1, 1, _dotted(loc), msg) for loc, msg in errors])
+    return [Issue(filename, 1, 1, _dotted(loc), msg) for loc, msg in warns]
 
 
 @dataclass(frozen=True)

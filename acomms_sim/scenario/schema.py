@@ -387,6 +387,40 @@ def encoded_size_bytes(encoding: str) -> int:
     return (CompactEncoding() if encoding == "compact" else Float64Encoding()).size_bytes()
 
 
+def unknown_nodes(data: Any) -> list[tuple[Loc, str]]:
+    """Links and dropouts naming nodes the agents section does not define, read from raw
+    (not yet valid) data, so these errors are reported together with the schema's."""
+    if not isinstance(data, dict):
+        return []
+    agents = data.get("agents")
+    comms = data.get("comms")
+    if not isinstance(agents, dict) or not isinstance(comms, dict):
+        return []
+    if isinstance(agents.get("list"), list):
+        ids = [str(a.get("id")) for a in agents["list"] if isinstance(a, dict)]
+    elif isinstance(agents.get("count"), int):
+        ids = [f"auv{k + 1}" for k in range(agents["count"])]
+    else:
+        return []
+    hint = f"(expected one of {', '.join(ids)})"
+    out: list[tuple[Loc, str]] = []
+    for section, keys in (("links", ("src", "dst")), ("dropouts", ("node",))):
+        items = comms.get(section)
+        for i, item in enumerate(items if isinstance(items, list) else []):
+            if not isinstance(item, dict):
+                continue
+            for key in keys:
+                name = item.get(key)
+                if isinstance(name, str) and name not in ids:
+                    out.append((("comms", section, i, key), f"unknown node {name!r} {hint}"))
+            link = item.get("link") if section == "dropouts" else None
+            for j, name in enumerate(link if isinstance(link, list) else []):
+                if isinstance(name, str) and name not in ids:
+                    out.append((("comms", section, i, "link", j),
+                                f"unknown node {name!r} {hint}"))
+    return out
+
+
 def cross_check(s: Scenario) -> tuple[list[tuple[Loc, str]], list[tuple[Loc, str]]]:
     """Errors and warnings that need more than one section, each with its key path."""
     errors: list[tuple[Loc, str]] = []
@@ -395,21 +429,11 @@ def cross_check(s: Scenario) -> tuple[list[tuple[Loc, str]], list[tuple[Loc, str
     known = set(ids)
     hint = f"(expected one of {', '.join(ids)})"
     c = s.comms
+    errors.extend(unknown_nodes(s.model_dump(mode="json")))
     for i, link in enumerate(c.links):
-        for key in ("src", "dst"):
-            if getattr(link, key) not in known:
-                errors.append((("comms", "links", i, key),
-                               f"unknown node {getattr(link, key)!r} {hint}"))
         if link.src == link.dst:
             errors.append((("comms", "links", i), "a link joins two different nodes"))
     for i, d in enumerate(c.dropouts):
-        if d.node is not None and d.node not in known:
-            errors.append((("comms", "dropouts", i, "node"), f"unknown node {d.node!r} {hint}"))
-        if d.link is not None:
-            for j, n in enumerate(d.link):
-                if n not in known:
-                    errors.append((("comms", "dropouts", i, "link", j),
-                                   f"unknown node {n!r} {hint}"))
         if d.start >= s.duration:
             warnings.append((("comms", "dropouts", i, "start"),
                              f"starts at {d.start} s, after the run ends ({s.duration} s)"))
@@ -427,6 +451,21 @@ def cross_check(s: Scenario) -> tuple[list[tuple[Loc, str]], list[tuple[Loc, str
             if a.id in ("", "target"):
                 errors.append((("agents", "list", i, "id"), "not a valid node id"))
     size = encoded_size_bytes(c.message_encoding)
+    if c.message_encoding == "compact":
+        from acomms_sim.link.packet import POSITION_FIELDS
+
+        bounds = {f.name: (f.minimum, f.maximum) for f in POSITION_FIELDS}
+        if s.duration > bounds["t"][1]:
+            errors.append((("duration",), f"the compact message's time stamp covers "
+                           f"{bounds['t'][1]:g} s (expected <= {bounds['t'][1]:g}, or "
+                           "comms.message_encoding: float64)"))
+        for agent_id, p in start_positions(s).items():
+            for axis, v in zip("xyz", p, strict=True):
+                lo, hi = bounds[axis]
+                if not lo <= v <= hi:
+                    errors.append((("agents",), f"{agent_id} starts at {axis} = {v:g}, outside "
+                                   f"the compact message's [{lo:g}, {hi:g}] (expected inside, "
+                                   "or comms.message_encoding: float64)"))
     if c.frame_bytes is not None and c.frame_bytes < size:
         errors.append((("comms", "frame_bytes"),
                        f"a {c.message_encoding} position message is {size} bytes and does not "

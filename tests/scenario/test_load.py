@@ -1,0 +1,121 @@
+"""Loading scenarios: located errors for every invalid value, overrides, resolved round trip."""
+
+from __future__ import annotations
+
+import textwrap
+from pathlib import Path
+
+import pytest
+
+from acomms_sim.scenario import ScenarioError, dump_resolved, load, load_scenario
+
+GOOD = """\
+version: 1
+name: t
+duration: 30
+agents:
+  count: 3
+  vehicle: static
+comms:
+  broadcast_phase: 0.0
+"""
+
+
+def write(tmp_path: Path, text: str) -> Path:
+    p = tmp_path / "s.yaml"
+    p.write_text(textwrap.dedent(text))
+    return p
+
+
+def errors_of(tmp_path: Path, text: str, overrides=()) -> list[str]:
+    with pytest.raises(ScenarioError) as info:
+        load(write(tmp_path, text), overrides)
+    return [str(i) for i in info.value.issues]
+
+
+@pytest.mark.parametrize(("snippet", "path", "needle"), [
+    ("  byte_rate: 0\n", "comms.byte_rate", "greater than 0"),
+    ("  byte_rate: -100\n", "comms.byte_rate", "greater than 0"),
+    ("  broadcast_period: 0\n", "comms.broadcast_period", "greater than 0"),
+    ("  loss: {kind: bernoulli, p: 1.5}\n", "comms.loss.p", "less than or equal to 1"),
+    ("  loss: {kind: bernoulli, p: -0.1}\n", "comms.loss.p", "greater than or equal to 0"),
+    ("  loss: {kind: gilbert_elliott, p_gb: 2, p_bg: 0.5}\n", "comms.loss.p_gb", "<= 1"),
+    ("  loss: {kind: wobbly}\n", "comms.loss.kind", "unknown kind 'wobbly'"),
+    ("  mac: {kind: csma}\n", "comms.mac.kind", "expected one of: aloha, tdma"),
+    ("  mac: {kind: tdma, slot_s: 0}\n", "comms.mac.slot_s", "greater than 0"),
+    ("  dropouts:\n    - {node: auv2, start: 100, end: 50}\n", "comms.dropouts.0",
+     "ends (50.0) before it starts (100.0)"),
+    ("  dropouts:\n    - {node: auv9, start: 10}\n", "comms.dropouts.0.node",
+     "unknown node 'auv9'"),
+    ("  dropouts:\n    - {link: [auv1, ghost], start: 10}\n", "comms.dropouts.0.link.1",
+     "unknown node 'ghost'"),
+    ("  links:\n    - {src: auv1, dst: nobody, loss: {kind: none}}\n", "comms.links.0.dst",
+     "unknown node 'nobody'"),
+    ("  frame_bytes: 8\n", "comms.frame_bytes", "does not fit a 8-byte frame"),
+    ("  colisions: true\n", "comms.colisions", "did you mean 'collisions'"),
+    ("  sound_speed: -1500\n", "comms.sound_speed", "greater than 0"),
+    ("  sound_speed: {kind: mackenzie, temperature_c: 99}\n", "comms.sound_speed.temperature_c",
+     "less than or equal to 40"),
+])
+def test_each_invalid_value_is_a_located_error(tmp_path, snippet, path, needle):
+    lines = errors_of(tmp_path, GOOD + snippet)
+    assert any(f": {path}: " in line and needle in line for line in lines), lines
+    # FILE:LINE:COL: key.path: message, with the line of the snippet (after GOOD's 8 lines)
+    hit = next(line for line in lines if f": {path}: " in line)
+    file, line_no, col, _ = hit.split(":", 3)
+    assert file.endswith("s.yaml") and int(line_no) >= 9 and int(col) >= 1
+
+
+def test_line_and_column_point_at_the_value(tmp_path):
+    lines = errors_of(tmp_path, GOOD + "  byte_rate: 0\n")
+    assert lines == [f"{tmp_path / 's.yaml'}:9:14: comms.byte_rate: Input should be greater "
+                     "than 0 (expected a number > 0.0)"]
+
+
+def test_all_errors_at_once(tmp_path):
+    lines = errors_of(tmp_path, GOOD + "  byte_rate: 0\n  loss: {kind: bernoulli, p: 3}\n"
+                      "  dropouts:\n    - {node: auv9}\n")
+    assert len(lines) == 3
+
+
+def test_yaml_syntax_and_duplicate_keys(tmp_path):
+    (line,) = errors_of(tmp_path, "version: 1\nagents: [1, 2\n")
+    assert "YAML syntax" in line
+    (line,) = errors_of(tmp_path, GOOD + "  byte_rate: 10\n  byte_rate: 20\n")
+    assert ":10:3: comms.byte_rate: duplicate key" in line
+
+
+def test_unsafe_yaml_is_rejected(tmp_path):
+    (line,) = errors_of(tmp_path, "version: !!python/object/apply:os.system ['true']\n")
+    assert "YAML" in line
+
+
+def test_missing_agents_and_unknown_bundled_name(tmp_path):
+    (line,) = errors_of(tmp_path, "version: 1\n")
+    assert "agents: missing required key 'agents'" in line
+    with pytest.raises(ScenarioError, match="did you mean 'aloha-ring'"):
+        load("aloha-rign")
+
+
+def test_overrides_are_typed_and_located():
+    s = load_scenario("aloha-ring", ["comms.loss.kind=bernoulli", "comms.loss.p=0.2",
+                                     "duration=12.5"])
+    assert s.comms.loss[0].p == 0.2 and s.duration == 12.5
+    with pytest.raises(ScenarioError) as info:
+        load("aloha-ring", ["comms.byte_rate=fast"])
+    (issue,) = info.value.issues
+    assert issue.file == "--set" and issue.path == "comms.byte_rate"
+    assert "[from --set comms.byte_rate=fast]" in issue.message
+
+
+def test_resolved_yaml_loads_back_to_the_same_scenario(tmp_path):
+    s = load_scenario("tdma-ring", ["comms.loss={kind: gilbert_elliott, mean_loss: 0.2, "
+                                    "mean_burst: 4}"])
+    p = tmp_path / "resolved.yaml"
+    p.write_text(dump_resolved(s))
+    assert load_scenario(p) == s
+
+
+def test_seed_and_duration_overrides():
+    s = load("aloha-ring", seed=42, duration=5).scenario
+    assert (s.seed, s.duration) == (42, 5.0)

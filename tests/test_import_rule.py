@@ -1,0 +1,50 @@
+"""The one-way import rule of STYLE.md: link/ and agent/ import nothing from the scenario
+layer, the trace sinks, analysis or the CLI (only scenario/build.py knows concrete classes)."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import acomms_sim
+
+ROOT = Path(acomms_sim.__file__).parent
+FORBIDDEN = ("acomms_sim.scenario", "acomms_sim.trace.sinks", "acomms_sim.analysis",
+             "acomms_sim.cli", "acomms_sim.runner")
+
+
+def imports_of(path: Path) -> list[str]:
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    names = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            names += [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom) and node.module:
+            names.append(node.module)
+            names += [f"{node.module}.{a.name}" for a in node.names]
+    return names
+
+
+def test_link_and_agent_do_not_import_the_outer_layers():
+    files = [*(ROOT / "link").rglob("*.py"), *(ROOT / "agent").rglob("*.py")]
+    assert len(files) > 10
+    bad = [(f.relative_to(ROOT), name) for f in files for name in imports_of(f)
+           if name.startswith(FORBIDDEN)]
+    assert bad == []
+
+
+def test_the_rule_would_catch_a_violation(tmp_path):
+    f = tmp_path / "x.py"
+    f.write_text("from acomms_sim.scenario.schema import Scenario\nimport acomms_sim.cli\n")
+    assert [n for n in imports_of(f) if n.startswith(FORBIDDEN)] == [
+        "acomms_sim.scenario.schema", "acomms_sim.scenario.schema.Scenario", "acomms_sim.cli"]
+
+
+def test_import_acomms_sim_does_not_import_matplotlib():
+    import subprocess
+    import sys
+
+    code = "import acomms_sim, sys; acomms_sim.load_scenario; print('matplotlib' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.strip()
+    assert out == "False"
