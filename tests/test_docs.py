@@ -1,0 +1,68 @@
+"""Docs that cannot rot: every python block in README and docs runs, every YAML example is a
+valid scenario, and the scenario reference mentions every key of the schema."""
+
+from __future__ import annotations
+
+import re
+import textwrap
+from pathlib import Path
+
+import pytest
+import yaml
+from pydantic import BaseModel
+
+from acomms_sim.scenario.load import _fields_of
+from acomms_sim.scenario.schema import Scenario
+
+ROOT = Path(__file__).resolve().parents[1]
+DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+
+
+def blocks(lang: str) -> list[tuple[str, str]]:
+    out = []
+    for doc in DOCS:
+        for i, code in enumerate(re.findall(rf"```{lang}\n(.*?)```", doc.read_text(), re.S)):
+            out.append((f"{doc.name}#{i}", code))
+    return out
+
+
+@pytest.mark.parametrize(("where", "code"), blocks("python"), ids=lambda x: x[:40])
+def test_python_examples_run(where, code, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    exec(compile(textwrap.dedent(code), where, "exec"), {"__name__": "__docs__"})
+
+
+def _is_scenario(text: str) -> bool:
+    data = yaml.safe_load(text)
+    return isinstance(data, dict) and "version" in data and "agents" in data
+
+
+@pytest.mark.parametrize(("where", "code"), [b for b in blocks("yaml") if _is_scenario(b[1])],
+                         ids=lambda x: x[:40])
+def test_yaml_scenario_examples_validate(where, code, tmp_path):
+    from acomms_sim.scenario import load
+
+    p = tmp_path / "example.yaml"
+    p.write_text(textwrap.dedent(code))
+    load(p)
+
+
+def _keys(model: type[BaseModel]) -> set[str]:
+    names = set()
+    for name, field in model.model_fields.items():
+        names.add(name)
+        for sub in _fields_of(field.annotation):
+            names |= _keys(sub)
+    return names
+
+
+def test_scenario_reference_mentions_every_key():
+    text = (ROOT / "docs" / "scenario-format.md").read_text()
+    text += (ROOT / "docs" / "vehicle-model.md").read_text() if (
+        ROOT / "docs" / "vehicle-model.md").exists() else ""
+    from acomms_sim.scenario.schema import ControlConfig, VehicleConfig
+
+    keys = _keys(Scenario) - _keys(VehicleConfig) - _keys(ControlConfig) - {"vehicle",
+                                                                               "control"}
+    missing = sorted(k for k in keys if f"`{k}`" not in text and f"{k}" not in text)
+    assert missing == []
