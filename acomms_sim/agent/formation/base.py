@@ -1,0 +1,40 @@
+"""What every formation strategy shares: candidate points on the circle and the result type."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+
+@dataclass(frozen=True)
+class Assignment:
+    """One agent's view of the whole formation.
+
+    Attributes
+    ----------
+    angles : ndarray, shape (n,)
+        Each agent's slot as a polar angle about the target (rad, math convention: from +x,
+        counter-clockwise), in agent order.
+    key : tuple of int
+        A discrete label of the assignment (candidate or slot indices) used to decide whether
+        two agents agree; equality of assignments is equality of keys.
+    """
+
+    angles: NDArray[np.float64] = field(compare=False)
+    key: tuple[int, ...] = ()
+
+    def points(self, centre: NDArray[np.float64], radius: float) -> NDArray[np.float64]:
+        """The slots as world points (n, 3), at the centre's depth."""
+        c = np.asarray(centre, dtype=float)
+        pts = np.empty((len(self.angles), 3))
+        pts[:, 0] = c[0] + radius * np.cos(self.angles)
+        pts[:, 1] = c[1] + radius * np.sin(self.angles)
+        pts[:, 2] = c[2]
+        return pts
+
+
+def candidates_on_circle(n: int) -> NDArray[np.float64]:
+    """``n`` evenly spaced polar angles (rad), starting at 0."""
+    return 2.0 * np.pi * np.arange(n) / n

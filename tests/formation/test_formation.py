@@ -1,0 +1,88 @@
+"""Formation strategies and target paths, against geometry worked out by hand."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from acomms_sim.agent.formation import assign_slots, paper_score
+from acomms_sim.target import Still, random_path, segments_path, waypoints_path
+
+
+def spacing_deg(angles):
+    a = np.sort(np.mod(np.degrees(angles), 360.0))
+    gaps = np.diff(np.concatenate([a, [a[0] + 360.0]]))
+    return gaps
+
+
+def test_assignment_keeps_agents_at_their_nearest_slots():
+    # three agents 2 degrees off the slots at 10, 130, 250 degrees: the best rotation is 10
+    # degrees (rotation grid of 24 steps over 120 degrees = 5-degree steps: 10 is on it)
+    ang = np.radians([12.0, 128.0, 252.0])
+    pos = np.stack([10 * np.cos(ang), 10 * np.sin(ang)], axis=1)
+    a = assign_slots(pos, [0, 0], 10.0)
+    assert np.degrees(a.angles) == pytest.approx([10.0, 130.0, 250.0])
+    assert a == assign_slots(pos.copy(), [0.0, 0.0, -10.0], 10.0)  # same info, same answer
+
+
+def test_assignment_swaps_to_minimise_travel():
+    # agents listed in an order opposite to their positions get the slots they stand at
+    ang = np.radians([240.0, 120.0, 0.0])
+    pos = np.stack([10 * np.cos(ang), 10 * np.sin(ang)], axis=1)
+    a = assign_slots(pos, [0, 0], 10.0)
+    assert np.degrees(a.angles) == pytest.approx([240.0, 120.0, 0.0])
+
+
+@pytest.mark.parametrize("strategy", [paper_score, assign_slots])
+@pytest.mark.parametrize("n", [3, 5])
+def test_strategies_spread_agents_evenly(strategy, n):
+    # kinematic agents that step halfway to their slot each round end up 360/n apart (within
+    # one 5-degree candidate step), whatever the (clustered) start
+    rng = np.random.default_rng(n)
+    ang = np.radians(rng.uniform(0, 40, n))
+    pos = np.stack([12 * np.cos(ang), 12 * np.sin(ang)], axis=1)
+    for _ in range(60):
+        a = strategy(pos, [0, 0], 10.0)
+        pos = pos + 0.5 * (a.points(np.zeros(3), 10.0)[:, :2] - pos)
+    gaps = spacing_deg(np.arctan2(pos[:, 1], pos[:, 0]))
+    assert gaps == pytest.approx([360.0 / n] * n, abs=5.1)
+    assert np.linalg.norm(pos, axis=1) == pytest.approx([10.0] * n, abs=1e-6)
+
+
+def test_paper_score_single_agent_goes_to_nearest_point():
+    a = paper_score([[0.0, 20.0]], [0.0, 0.0], 10.0)
+    assert math.degrees(a.angles[0]) == pytest.approx(90.0)  # straight north of the target
+
+
+def test_segments_arc_closed_form():
+    # 10 s at 1 m/s heading east, then a clockwise quarter circle at 9 deg/s for 10 s:
+    # radius v/w = 1/(pi/20) = 6.366 m; from (10, 0) heading east (90) to heading south (180):
+    # the centre is at (10, -6.366), the end at (16.366, -6.366)
+    path = segments_path((0.0, 0.0, -10.0), [(10, 1.0, 90.0, 0.0), (10, 1.0, None, 9.0)])
+    p, v = path.state(10.0)
+    assert p == pytest.approx([10.0, 0.0, -10.0]) and v == pytest.approx([1.0, 0.0, 0.0])
+    r = 20 / math.pi
+    p, v = path.state(20.0)
+    assert p == pytest.approx([10 + r, -r, -10.0]) and v == pytest.approx([0.0, -1.0, 0.0],
+                                                                           abs=1e-12)
+    p, v = path.state(100.0)  # after the last segment it holds still
+    assert p == pytest.approx([10 + r, -r, -10.0]) and v == pytest.approx([0, 0, 0])
+
+
+def test_waypoints_and_still():
+    path = waypoints_path((0.0, 0.0, -10.0), [(30.0, 40.0, -10.0), (30.0, 0.0, -10.0)], 2.0)
+    assert path.state(25.0)[0] == pytest.approx([30.0, 40.0, -10.0])  # 50 m at 2 m/s
+    assert path.state(30.0)[0] == pytest.approx([30.0, 30.0, -10.0])
+    assert path.state(30.0)[1] == pytest.approx([0.0, -2.0, 0.0], abs=1e-12)
+    assert Still((1.0, 2.0, 3.0)).state(5.0)[0] == pytest.approx([1, 2, 3])
+
+
+def test_random_path_bounded_and_seeded():
+    kw = dict(mean_speed=1.0, max_speed=2.0, max_turn_rate_deg_s=10.0, reversion_s=20.0)
+    a = random_path((0.0, 0.0, -10.0), 500.0, np.random.default_rng(1), **kw)
+    b = random_path((0.0, 0.0, -10.0), 500.0, np.random.default_rng(1), **kw)
+    speeds = [np.linalg.norm(a.state(t)[1]) for t in np.arange(0, 500, 0.5)]
+    assert max(speeds) <= 2.0 + 1e-9 and np.mean(speeds) == pytest.approx(1.0, abs=0.25)
+    assert a.state(321.0)[0] == pytest.approx(b.state(321.0)[0])
