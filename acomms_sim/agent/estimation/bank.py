@@ -1,0 +1,130 @@
+"""One agent's bank of estimators: an EKF per other agent (filterpy), predict-only while silent.
+
+Lives here: ``EstimatorBank``. Each agent holds one ``filterpy.kalman.ExtendedKalmanFilter``
+per other agent, started at that agent's known start position (the mission plan). The bank
+predicts on a fixed grid of ``dt`` (``estimation.dt``, 0.05 s by default: deliberately coarser
+than the dynamics, as the paper's Section III-B does) and updates when a packet from that agent
+is delivered; while the agent is silent it only predicts, so the covariance grows.
+
+Latency. A message's position is as of its time stamp ``t_msg`` (when the sender generated it);
+it is delivered at ``t_rx = t_msg + queueing + airtime + d/c``. The filter is first predicted to
+the grid point at or before ``t_rx``, then updated with the measurement model of the delayed
+position, ``z = p - Δ v + noise`` with ``Δ = t_now - t_msg`` (a retrodiction along the constant-
+velocity model), and the process noise the state gathered over ``Δ`` (``q Δ^3/3`` per axis in
+position) added to the measurement noise. This is the standard one-step approximation for a
+delayed measurement (Bar-Shalom, "Update with out-of-sequence measurements in tracking: exact
+solution", IEEE TAES 38(3), 2002, discusses the exact form).
+
+The measurement noise is the sum of the payload noise variance, the sender's navigation error
+variance (its DVL-aided fix, 0.2 m in the paper) and the encoding's quantisation (res^2/12).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+from filterpy.kalman import ExtendedKalmanFilter
+from numpy.typing import ArrayLike, NDArray
+
+from acomms_sim.agent.estimation.motion import (
+    constant_velocity_FQ,
+    delayed_position_H,
+    delayed_position_h,
+)
+
+
+class EstimatorBank:
+    """The estimates one agent (``owner``) keeps of every other agent.
+
+    Parameters
+    ----------
+    owner : str
+    subjects : sequence of str
+        The other agents, in agent order.
+    starts : mapping
+        ``subject -> (x, y, z)``: the known start positions.
+    dt : float
+        Prediction step (s).
+    process_noise : float
+        Acceleration noise PSD ``q`` (m^2/s^3).
+    measurement_var : float
+        Variance (m^2) of each reported position value.
+    initial_pos_var, initial_vel_var : float
+        Initial covariance (m^2, (m/s)^2).
+    """
+
+    def __init__(self, owner: str, subjects: Sequence[str],
+                 starts: Mapping[str, ArrayLike], *, dt: float = 0.05,
+                 process_noise: float = 0.05, measurement_var: float = 0.04,
+                 initial_pos_var: float = 0.25, initial_vel_var: float = 0.04) -> None:
+        self.owner = owner
+        self.subjects = list(subjects)
+        self.dt = dt
+        self.q = process_noise
+        self.measurement_var = measurement_var
+        self.filters: dict[str, ExtendedKalmanFilter] = {}
+        self.last_update: dict[str, float] = {}
+        self._steps = 0  # grid steps predicted so far (time = steps * dt)
+        self._FQ: dict[int, tuple[NDArray[np.float64], NDArray[np.float64]]] = {}
+        for s in self.subjects:
+            ekf = ExtendedKalmanFilter(dim_x=6, dim_z=3)
+            ekf.x = np.zeros((6, 1))
+            ekf.x[:3, 0] = np.asarray(starts[s], dtype=float)
+            ekf.P = np.diag([initial_pos_var] * 3 + [initial_vel_var] * 3)
+            ekf.R = np.eye(3) * measurement_var
+            self.filters[s] = ekf
+            self.last_update[s] = 0.0
+
+    @property
+    def t(self) -> float:
+        """Time of the filters' current state (a grid point)."""
+        return self._steps * self.dt
+
+    def _fq(self, n: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        fq = self._FQ.get(n)
+        if fq is None:
+            fq = self._FQ[n] = constant_velocity_FQ(n * self.dt, self.q)
+        return fq
+
+    def predict_to(self, t: float) -> None:
+        """Predict every filter to the last grid point at or before ``t``."""
+        target = int(math.floor(t / self.dt + 1e-9))
+        n = target - self._steps
+        if n <= 0:
+            return
+        F, Q = self._fq(n)
+        for ekf in self.filters.values():
+            # n predictions of dt in one: exact for this model (see motion.py)
+            ekf.F, ekf.Q = F, Q
+            ekf.predict()
+        self._steps = target
+
+    def update(self, subject: str, position: ArrayLike, t_msg: float, t_now: float) -> None:
+        """Fuse a delivered position of ``subject`` stamped ``t_msg``, received at ``t_now``."""
+        self.predict_to(t_now)
+        ekf = self.filters[subject]
+        delay = max(self.t - t_msg, 0.0)
+        z = np.asarray(position, dtype=float).reshape(3, 1)
+        R = np.eye(3) * (self.measurement_var + self.q * delay**3 / 3.0)
+        H = delayed_position_H(delay)
+        ekf.update(z, lambda x: H, lambda x: delayed_position_h(x, delay), R=R)
+        self.last_update[subject] = t_msg
+
+    def estimate(self, subject: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Position (3,) and its covariance (3, 3) of ``subject`` at the current grid time."""
+        ekf = self.filters[subject]
+        return ekf.x[:3, 0].copy(), ekf.P[:3, :3].copy()
+
+    def state(self, subject: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Full state (6,) and covariance (6, 6)."""
+        ekf = self.filters[subject]
+        return ekf.x[:, 0].copy(), ekf.P.copy()
+
+
+def nees(error: ArrayLike, cov: ArrayLike) -> float:
+    """Normalised estimation error squared ``e' P^-1 e`` (Bar-Shalom et al. 2001, 5.4.2):
+    chi-square with dim(e) degrees of freedom for a consistent filter, so its mean is dim(e)."""
+    e = np.asarray(error, dtype=float)
+    return float(e @ np.linalg.solve(np.asarray(cov, dtype=float), e))
