@@ -1,0 +1,92 @@
+"""Formation and estimation metrics on hand-made tracks with known answers."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from acomms_sim.analysis.metrics import estimation_metrics, formation_metrics
+
+COLS = ["t", "id", "x", "y", "z", "roll", "pitch", "yaw", "u", "v", "w", "p", "q", "r"]
+
+
+def table(tracks: dict[str, np.ndarray], t: np.ndarray) -> pd.DataFrame:
+    rows = []
+    for name, xyz in tracks.items():
+        for k, tk in enumerate(t):
+            rows.append((tk, name, *xyz[k], *[0.0] * 9))
+    return pd.DataFrame(rows, columns=COLS)
+
+
+def ring(t, radius, phases, centre=None):
+    centre = np.zeros((len(t), 3)) if centre is None else centre
+    return {f"auv{i + 1}": centre + np.stack([radius * np.cos(np.full(len(t), p)),
+                                              radius * np.sin(np.full(len(t), p)),
+                                              np.zeros(len(t))], axis=1)
+            for i, p in enumerate(phases)}
+
+
+def test_perfect_ring():
+    t = np.arange(0, 200, 0.1)
+    tracks = ring(t, 10.0, np.radians([0, 120, 240]))
+    tracks["target"] = np.zeros((len(t), 3))
+    m = formation_metrics(table(tracks, t), ["auv1", "auv2", "auv3"], 10.0, [(0, True)] * 4)
+    assert m["radial_error_mean_m"] == pytest.approx(0.0, abs=1e-12)
+    assert m["spacing_error_mean_deg"] == pytest.approx(0.0, abs=1e-9)
+    assert m["min_separation_m"] == pytest.approx(10 * math.sqrt(3))  # chord of 120 degrees
+    assert m["min_target_distance_m"] == pytest.approx(10.0)
+    assert m["lost"] is False and m["collisions"] == 0 and m["agreement_fraction"] == 1.0
+
+
+def test_radial_spacing_and_agreement_by_hand():
+    # agents at radius 12 (radial error 2), at 0, 90, 180 degrees: gaps 90, 90, 180 against
+    # 120: mean |gap - 120| = (30 + 30 + 60) / 3 = 40 degrees; agreement 3 of 4
+    t = np.arange(0, 100, 0.5)
+    tracks = ring(t, 12.0, np.radians([0, 90, 180]))
+    tracks["target"] = np.zeros((len(t), 3))
+    log = [(0, True), (1, False), (2, True), (3, True)]
+    m = formation_metrics(table(tracks, t), ["auv1", "auv2", "auv3"], 10.0, log)
+    assert m["radial_error_mean_m"] == pytest.approx(2.0)
+    assert m["radial_error_p95_m"] == pytest.approx(2.0)
+    assert m["spacing_error_mean_deg"] == pytest.approx(40.0)
+    assert m["agreement_fraction"] == pytest.approx(0.75)
+
+
+def test_lost_needs_ten_seconds_in_a_row_after_settling():
+    # auv1 drifts to 20 m (radial error 10 > 0.5 x 10) over [100, 109.9) (9.9 s: not lost)
+    # and over [150, 165) (15 s: lost, 15 s of lost time at 0.1 s samples)
+    t = np.round(np.arange(0, 200, 0.1), 10)
+    tracks = ring(t, 10.0, np.radians([0, 120, 240]))
+    tracks["target"] = np.zeros((len(t), 3))
+    far = ((t >= 100) & (t < 109.9)) | ((t >= 150) & (t < 165))
+    tracks["auv1"][far, 0] = 20.0
+    m = formation_metrics(table(tracks, t), ["auv1", "auv2", "auv3"], 10.0, [])
+    assert m["lost"] is True
+    assert m["lost_time_s"] == pytest.approx(15.0, abs=0.11)
+    far_short = (t >= 100) & (t < 109.9)
+    tracks["auv1"][:] = ring(t, 10.0, [0.0])["auv1"]
+    tracks["auv1"][far_short, 0] = 20.0
+    m = formation_metrics(table(tracks, t), ["auv1", "auv2", "auv3"], 10.0, [])
+    assert m["lost"] is False and m["lost_time_s"] == 0.0
+
+
+def test_collisions_counted_once_per_approach():
+    # auv2 passes within 0.5 m of auv1 twice (two approaches), staying close 1 s each time
+    t = np.round(np.arange(0, 100, 0.1), 10)
+    tracks = ring(t, 10.0, np.radians([0, 180]))
+    tracks["target"] = np.zeros((len(t), 3))
+    for t0 in (70.0, 80.0):
+        near = (t >= t0) & (t < t0 + 1.0)
+        tracks["auv2"][near] = tracks["auv1"][near] + [0.5, 0.0, 0.0]
+    m = formation_metrics(table(tracks, t), ["auv1", "auv2"], 10.0, [])
+    assert m["collisions"] == 2
+    assert m["min_separation_m"] == pytest.approx(0.5)
+
+
+def test_estimation_metrics():
+    est = pd.DataFrame({"err_m": [3.0, 4.0], "nees": [2.0, 4.0]})
+    m = estimation_metrics(est)
+    assert m["position_rmse_m"] == pytest.approx(math.sqrt(12.5)) and m["nees_mean"] == 3.0
