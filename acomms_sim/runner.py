@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from acomms_sim.analysis.metrics import estimation_metrics, formation_metrics
 from acomms_sim.scenario.build import build_world, expand_outages
 from acomms_sim.scenario.load import check, dump_resolved, load_scenario
 from acomms_sim.scenario.schema import Scenario, sound_speed_of
@@ -49,6 +50,25 @@ class Results:
     metrics: dict[str, Any]
     out: Path | None
     _memory: MemorySink | None = None
+    _states: pd.DataFrame | None = None
+    _estimates: pd.DataFrame | None = None
+
+    def states(self) -> pd.DataFrame:
+        """Sampled states: columns ``t, id, x, y, z, roll, pitch, yaw, u, v, w, p, q, r``."""
+        if self._states is not None:
+            return self._states
+        import pandas as pd
+
+        return pd.read_parquet(self.out / "states.parquet") if self.out else pd.DataFrame()
+
+    def estimates(self) -> pd.DataFrame:
+        """Sampled estimates: ``t, observer, subject, x, y, z, var_x, var_y, var_z`` (and the
+        error ``err_m`` against the truth and its ``nees``)."""
+        if self._estimates is not None:
+            return self._estimates
+        import pandas as pd
+
+        return pd.read_parquet(self.out / "estimates.parquet") if self.out else pd.DataFrame()
 
     def trace(self) -> pd.DataFrame:
         """The packet trace, one row per record (tx, rx and drop), in order."""
@@ -151,11 +171,21 @@ def run(scenario: Scenario | str | Path, out: str | Path | None = None, *,
     finally:
         if sink is not None:
             sink.close()
+    states, estimates = recorded_tables(world, s)
+    formation = estimation = None
+    if world.fleet is not None and len(states):
+        formation = formation_metrics(states, world.fleet.ids, s.formation.radius,
+                                      world.fleet.formation_log,
+                                      collision_distance=s.formation.collision_distance)
+        estimation = estimation_metrics(estimates)
+    if out_dir is not None:
+        states.to_parquet(out_dir / "states.parquet", index=False)
+        estimates.to_parquet(out_dir / "estimates.parquet", index=False)
     metrics = {
         "schema": METRICS_SCHEMA, "scenario": s.name, "seed": s.seed,
         "duration_s": float(s.duration), "n_agents": len(world.nodes),
         "interrupted": stats.interrupted,
-        "formation": None, "estimation": None,
+        "formation": formation, "estimation": estimation,
         "comms": counter.as_dict(),
         "runtime": {"wall_s": stats.wall_s, "realtime_factor": stats.realtime_factor,
                     "events": stats.events, "sim_time_s": stats.sim_time_s,
@@ -165,4 +195,62 @@ def run(scenario: Scenario | str | Path, out: str | Path | None = None, *,
     if out_dir is not None:
         (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n",
                                               encoding="utf-8")
-    return Results(s, metrics, out_dir, memory)
+    return Results(s, metrics, out_dir, memory, states, estimates)
+
+
+STATE_COLUMNS = ["t", "id", "x", "y", "z", "roll", "pitch", "yaw", "u", "v", "w", "p", "q", "r"]
+ESTIMATE_COLUMNS = ["t", "observer", "subject", "x", "y", "z", "var_x", "var_y", "var_z",
+                    "cov_xy", "cov_xz", "cov_yz", "err_m", "nees"]
+
+
+def estimate_table(blocks: list[tuple[Any, ...]]) -> pd.DataFrame:
+    """estimates.parquet from the fleet's blocks ``(t, observer, subjects, estimates (m, 3),
+    covariances (m, 6: xx yy zz xy xz yz), truths (m, 3))``: adds the error's norm and its
+    NEES ``e' P^-1 e`` (computed for all samples at once)."""
+    import numpy as np
+    import pandas as pd
+
+    m = [len(b[2]) for b in blocks]
+    est = np.concatenate([b[3] for b in blocks]) if blocks else np.zeros((0, 3))
+    cov = np.concatenate([b[4] for b in blocks]) if blocks else np.zeros((0, 6))
+    truth = np.concatenate([b[5] for b in blocks]) if blocks else np.zeros((0, 3))
+    raw = pd.DataFrame({
+        "t": np.repeat([b[0] for b in blocks], m).astype(float),
+        "observer": np.repeat([b[1] for b in blocks], m).astype(str),
+        "subject": np.concatenate([b[2] for b in blocks]).astype(str) if blocks else [],
+        "x": est[:, 0], "y": est[:, 1], "z": est[:, 2],
+        "var_x": cov[:, 0], "var_y": cov[:, 1], "var_z": cov[:, 2],
+        "cov_xy": cov[:, 3], "cov_xz": cov[:, 4], "cov_yz": cov[:, 5]})
+    e = est - truth
+    P = np.empty((len(raw), 3, 3))
+    for (i, j), col in {(0, 0): "var_x", (1, 1): "var_y", (2, 2): "var_z", (0, 1): "cov_xy",
+                        (0, 2): "cov_xz", (1, 2): "cov_yz"}.items():
+        P[:, i, j] = P[:, j, i] = raw[col].to_numpy()
+    raw["err_m"] = np.linalg.norm(e, axis=1)
+    raw["nees"] = (np.einsum("ki,ki->k", e, np.linalg.solve(P, e[..., None])[..., 0])
+                   if len(raw) else np.zeros(0))
+    return raw[ESTIMATE_COLUMNS]
+
+
+def recorded_tables(world: Any, s: Scenario) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """states and estimates as tables: the fleet's samples, and each static node at the start
+    and the end of what was simulated."""
+    import pandas as pd
+
+    from acomms_sim.scenario.build import vehicle_ids
+    from acomms_sim.scenario.schema import start_positions
+
+    fleet = world.fleet
+    rows = list(fleet.state_rows) if fleet is not None else []
+    moving = set(vehicle_ids(s))
+    end = min(world.env.now, s.duration)
+    for node, p in start_positions(s).items():
+        if node not in moving:
+            rows += [(t, node, *p, *[0.0] * 9) for t in sorted({0.0, float(end)})]
+    states = pd.DataFrame(rows, columns=STATE_COLUMNS)
+    states = states.sort_values(["t", "id"], kind="stable").reset_index(drop=True)
+    states["id"] = states["id"].astype("category")
+    estimates = estimate_table(fleet.estimate_blocks if fleet is not None else [])
+    for col in ("observer", "subject"):
+        estimates[col] = estimates[col].astype("category")
+    return states, estimates

@@ -16,6 +16,7 @@ import time
 import zlib
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import simpy
@@ -101,6 +102,8 @@ class World:
     modems: dict[str, Modem] = field(default_factory=dict)
     broadcasters: dict[str, Broadcaster] = field(default_factory=dict)
     packet_ids: PacketIds = field(default_factory=PacketIds)
+    fleet: Any = None
+    """The vehicle agents (``agent.fleet.Fleet``), if any."""
     starters: list[Callable[[World], None]] = field(default_factory=list)
     """Called once when the run starts (agent processes register themselves here)."""
 

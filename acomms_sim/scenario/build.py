@@ -13,6 +13,9 @@ from typing import Any
 
 import numpy as np
 
+from acomms_sim.agent.control.lqr import design_lqr
+from acomms_sim.agent.fleet import Fleet, FleetSettings
+from acomms_sim.agent.formation import STRATEGIES
 from acomms_sim.link.channel import Channel
 from acomms_sim.link.loss.base import CompositeLoss, LossModel, NoLoss
 from acomms_sim.link.loss.bernoulli import BernoulliLoss
@@ -31,8 +34,16 @@ from acomms_sim.scenario.schema import (
     PhyConfig,
     Scenario,
     SnrLossConfig,
+    TargetConfig,
     sound_speed_of,
     start_positions,
+)
+from acomms_sim.target import (
+    Still,
+    TargetPath,
+    random_path,
+    segments_path,
+    waypoints_path,
 )
 from acomms_sim.world import Streams, World
 
@@ -128,25 +139,75 @@ def link_losses(s: Scenario, streams: Streams) -> tuple[
     return models, configs
 
 
+def target_path(s: Scenario, streams: Streams) -> TargetPath:
+    """The target's path from ``target.motion`` (a still target at the default start if the
+    scenario has none)."""
+    cfg = s.target if s.target is not None else TargetConfig()
+    m, start = cfg.motion, cfg.start
+    if m.kind == "segments":
+        return segments_path(start, [(g.duration, g.speed, g.heading_deg, g.turn_rate_deg_s)
+                                     for g in m.segments])
+    if m.kind == "waypoints":
+        return waypoints_path(start, list(m.waypoints), m.speed)
+    if m.kind == "random":
+        return random_path(start, s.duration, streams.get("target"), mean_speed=m.mean_speed,
+                           max_speed=m.max_speed, max_turn_rate_deg_s=m.max_turn_rate_deg_s,
+                           reversion_s=m.reversion_s)
+    return Still(start)
+
+
+def vehicle_ids(s: Scenario) -> list[str]:
+    """The agents that are vehicles (not static comms nodes), in agent order."""
+    kinds = ({a.id: a.vehicle for a in s.agents.list} if s.agents.list
+             else dict.fromkeys(s.agents.ids(), s.agents.vehicle))
+    return [i for i in s.agents.ids() if kinds[i] != "static"]
+
+
+def build_fleet(s: Scenario, world: World, ids: list[str],
+                positions: dict[str, tuple[float, float, float]]) -> Fleet:
+    """The vehicle agents' processes."""
+    if s.estimation.motion_model != "constant_velocity":
+        raise BuildError("estimation.motion_model 'closed_loop' is not available yet; use "
+                         "'constant_velocity'")
+    params = s.vehicle.to_params()
+    gains = design_lqr(params, s.control.to_weights())
+    f, e, n = s.formation, s.estimation, s.sensing
+    options: dict[str, Any] = {"candidates": f.candidates, "spacing_weight": f.spacing_weight}
+    settings = FleetSettings(
+        radius=f.radius, strategy=STRATEGIES[f.strategy], strategy_options=options,
+        control_rate_hz=s.control.rate_hz, formation_rate_hz=f.rate_hz,
+        pinger_rate_hz=n.pinger_rate_hz, pinger_noise_m=n.pinger_noise_m,
+        nav_error_m=n.nav_error_m, nav_correlation_s=n.nav_correlation_s,
+        estimation_dt=e.dt, process_noise=e.process_noise,
+        # the sender's navigation error, the payload noise and the 1 cm quantisation
+        measurement_var=n.nav_error_m**2 + s.comms.payload_noise_var + 1e-4 / 12,
+        target_process_noise=e.target_process_noise, output_rate_hz=s.output.state_rate,
+        duration=s.duration)
+    starts = np.array([positions[i] for i in ids], dtype=float)
+    return Fleet(world.env, ids, starts, target_path(s, world.streams), params, gains,
+                 settings, world.streams.get)
+
+
 def build_world(s: Scenario) -> World:
     """A World ready to run for scenario ``s`` (outages already expanded)."""
     ids = s.agents.ids()
-    kinds = {a.id: a.vehicle for a in s.agents.list} if s.agents.list else dict.fromkeys(
-        ids, s.agents.vehicle)
-    moving = [i for i in ids if kinds[i] != "static"]
-    if moving:
-        raise BuildError(
-            f"agents {', '.join(moving)} use vehicle 'odysseus', whose dynamics, estimation and "
-            "formation are not wired into runs yet; set agents.vehicle (or the agent's "
-            "vehicle) to 'static' for a comms-only run")
     world = World(s.name, s.seed, s.duration, ids)
     world.schedule = schedule_of(s)
     positions = start_positions(s)
+    moving = vehicle_ids(s)
+    fleet = build_fleet(s, world, moving, positions) if moving else None
+    world.fleet = fleet
+
+    def position_of(node: str) -> tuple[float, float, float]:
+        if fleet is not None and node in fleet.index:
+            return fleet.position_of(node)
+        return positions[node]
+
     c = s.comms
     encoding = ENCODINGS[c.message_encoding]()
     losses, _ = link_losses(s, world.streams)
     channel = Channel(
-        world.env, ids, positions.__getitem__, sound_speed_of(c.sound_speed), losses,
+        world.env, ids, position_of, sound_speed_of(c.sound_speed), losses,
         world.schedule, world.hooks, collisions=COLLISIONS[c.collisions],
         half_duplex=c.half_duplex, budget=_budget(c.phy),
         sinr_threshold_db=c.phy.sinr_threshold_db, encoding=encoding,
@@ -164,10 +225,14 @@ def build_world(s: Scenario) -> World:
         rng = world.streams.get(f"traffic/{node}")
         times = (periodic_times(c.broadcast_period, phase, c.jitter, rng)
                  if c.traffic == "periodic" else poisson_times(c.broadcast_period, phase, rng))
-        here = positions[node]
+        if fleet is not None and node in fleet.index:
+            message_of = fleet.message_of(node)
+            channel.receivers[node] = fleet.receiver(node)
+        else:
+            here = positions[node]
 
-        def message_of(t: float, p: tuple[float, float, float] = here) -> PositionMessage:
-            return PositionMessage(t, p[0], p[1], p[2])
+            def message_of(t: float, p: tuple[float, float, float] = here) -> PositionMessage:
+                return PositionMessage(t, p[0], p[1], p[2])
 
         world.broadcasters[node] = Broadcaster(
             world.env, node, modem, times, message_of, encoding, c.frame_bytes,

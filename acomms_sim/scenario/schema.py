@@ -346,12 +346,24 @@ class FormationConfig(Strict):
     strategy: Literal["paper_score", "assignment"] = "paper_score"
     rate_hz: Pos = 1.0
     candidates: Annotated[int, Field(ge=3)] = 72
+    spacing_weight: NonNeg = Field(2.0, description="paper_score: weight of the clearance term")
     collision_distance: Pos = 1.0
 
 
 class EstimationConfig(Strict):
     motion_model: Literal["constant_velocity", "closed_loop"] = "constant_velocity"
-    dt: Pos = 0.05
+    dt: Pos = Field(0.05, description="s, the estimators' prediction step")
+    process_noise: Pos = Field(0.05, description="m^2/s^3, acceleration noise of the EKFs")
+    target_process_noise: Pos = Field(0.5, description="m^2/s^3, of the target tracker")
+
+
+class SensingConfig(Strict):
+    """What each agent measures: the target's pinger and its own navigation fix."""
+
+    pinger_rate_hz: Pos = 1.0
+    pinger_noise_m: NonNeg = Field(0.3, description="m, per axis, of the relative fix")
+    nav_error_m: NonNeg = Field(0.2, description="m, per axis, of the DVL-aided position")
+    nav_correlation_s: Pos = Field(60.0, description="s, correlation time of the nav error")
 
 
 class OutputConfig(Strict):
@@ -371,6 +383,7 @@ class Scenario(Strict):
     vehicle: VehicleConfig = VehicleConfig()
     control: ControlConfig = ControlConfig()
     estimation: EstimationConfig = EstimationConfig()
+    sensing: SensingConfig = SensingConfig()
     formation: FormationConfig = FormationConfig()
     comms: CommsConfig = CommsConfig()
     output: OutputConfig = OutputConfig()

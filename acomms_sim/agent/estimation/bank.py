@@ -17,6 +17,13 @@ solution", IEEE TAES 38(3), 2002, discusses the exact form).
 
 The measurement noise is the sum of the payload noise variance, the sender's navigation error
 variance (its DVL-aided fix, 0.2 m in the paper) and the encoding's quantisation (res^2/12).
+
+Batched prediction. The filters' states and covariances live in two arrays of the bank,
+``X`` (m, 6, 1) and ``P`` (m, 6, 6), and each filter's ``x`` and ``P`` are views of its rows, so
+one matrix product predicts every filter of the bank: the same ``x = F x``,
+``P = F P F' + Q`` as ``ExtendedKalmanFilter.predict``, in one numpy call instead of m. After
+an update (filterpy's, with its Joseph-form covariance) the new state is written back into the
+arrays and the views restored.
 """
 
 from __future__ import annotations
@@ -68,11 +75,14 @@ class EstimatorBank:
         self.last_update: dict[str, float] = {}
         self._steps = 0  # grid steps predicted so far (time = steps * dt)
         self._FQ: dict[int, tuple[NDArray[np.float64], NDArray[np.float64]]] = {}
-        for s in self.subjects:
+        m = len(self.subjects)
+        self.X = np.zeros((m, 6, 1))
+        self.P = np.repeat(np.diag([initial_pos_var] * 3 + [initial_vel_var] * 3)[None], m, 0)
+        self._row = {s: i for i, s in enumerate(self.subjects)}
+        for i, s in enumerate(self.subjects):
+            self.X[i, :3, 0] = np.asarray(starts[s], dtype=float)
             ekf = ExtendedKalmanFilter(dim_x=6, dim_z=3)
-            ekf.x = np.zeros((6, 1))
-            ekf.x[:3, 0] = np.asarray(starts[s], dtype=float)
-            ekf.P = np.diag([initial_pos_var] * 3 + [initial_vel_var] * 3)
+            ekf.x, ekf.P = self.X[i], self.P[i]  # views into the bank's arrays
             ekf.R = np.eye(3) * measurement_var
             self.filters[s] = ekf
             self.last_update[s] = 0.0
@@ -95,10 +105,10 @@ class EstimatorBank:
         if n <= 0:
             return
         F, Q = self._fq(n)
-        for ekf in self.filters.values():
-            # n predictions of dt in one: exact for this model (see motion.py)
-            ekf.F, ekf.Q = F, Q
-            ekf.predict()
+        # n predictions of dt in one (exact for this model, see motion.py), for every filter
+        # at once (the module docstring): in place, so the filters' views stay valid
+        self.X[...] = F @ self.X
+        self.P[...] = F @ self.P @ F.T + Q
         self._steps = target
 
     def update(self, subject: str, position: ArrayLike, t_msg: float, t_now: float) -> None:
@@ -110,6 +120,9 @@ class EstimatorBank:
         R = np.eye(3) * (self.measurement_var + self.q * delay**3 / 3.0)
         H = delayed_position_H(delay)
         ekf.update(z, lambda x: H, lambda x: delayed_position_h(x, delay), R=R)
+        i = self._row[subject]
+        self.X[i], self.P[i] = ekf.x, ekf.P
+        ekf.x, ekf.P = self.X[i], self.P[i]
         self.last_update[subject] = t_msg
 
     def estimate(self, subject: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

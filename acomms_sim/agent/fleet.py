@@ -1,0 +1,273 @@
+"""The agents as SimPy processes: dynamics, control, sensing, estimation and formation.
+
+Lives here: ``FleetSettings`` and ``Fleet``, which holds every vehicle's true state (an array
+(n, 12), so dynamics and control run batched over agents), each agent's navigation error,
+pinger tracker of the target, EKF bank and last formation result, and one SimPy process that
+advances them all on the control grid:
+
+- every control period (``control.rate_hz``): the LQR autopilot acts on each agent's *own
+  estimate* of its state (true attitude and velocities, position with its navigation error)
+  and the dynamics advance with the thrust the T200 curve delivers;
+- every pinger period: each agent measures the target relative to itself (Gaussian noise) and
+  updates its target tracker (a constant-velocity Kalman filter) at its navigated position;
+- every formation period (``formation.rate_hz``): each agent predicts its EKFs to now, runs the
+  formation strategy on what it knows only (its own navigated position, its estimates of the
+  others, its target track) and sets its set-point: its slot on the circle at the target's
+  depth, facing the target, moving with the target's estimated velocity between updates;
+- every output period: the states and estimates are recorded.
+
+Packets: ``message_of`` gives what an agent broadcasts (its navigated position, stamped now);
+``receiver`` updates the receiving agent's EKF for the sender. Not here: the link layer, the
+models (dynamics, control, estimation, formation: the sibling packages), the metrics.
+
+The navigation error of each agent is a first-order Gauss-Markov process per axis (standard
+deviation ``nav_error_m``, 0.2 m as the paper assumes for the DVL-aided fix, correlation time
+``nav_correlation_s``), since dead-reckoning errors are correlated in time.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Generator, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import simpy
+from filterpy.kalman import KalmanFilter
+from numpy.typing import NDArray
+
+from acomms_sim.agent.control.autopilot import autopilot_step
+from acomms_sim.agent.control.lqr import LQRGains
+from acomms_sim.agent.dynamics.params import VehicleParams
+from acomms_sim.agent.estimation.bank import EstimatorBank
+from acomms_sim.agent.estimation.motion import constant_velocity_FQ
+from acomms_sim.agent.formation.base import Assignment
+from acomms_sim.link.packet import Packet, PositionMessage
+from acomms_sim.target import TargetPath
+from acomms_sim.trace.records import RxRecord
+
+
+@dataclass(frozen=True)
+class FleetSettings:
+    """Rates, noises and formation options (the scenario's values, as plain numbers)."""
+
+    radius: float = 10.0
+    strategy: Callable[..., Assignment] | None = None
+    strategy_options: dict[str, Any] = field(default_factory=dict)
+    control_rate_hz: float = 20.0
+    formation_rate_hz: float = 1.0
+    pinger_rate_hz: float = 1.0
+    pinger_noise_m: float = 0.3
+    nav_error_m: float = 0.2
+    nav_correlation_s: float = 60.0
+    estimation_dt: float = 0.05
+    process_noise: float = 0.05
+    measurement_var: float = 0.04
+    target_process_noise: float = 0.5
+    output_rate_hz: float = 10.0
+    duration: float = 400.0
+
+
+class Fleet:
+    """Every vehicle agent of a run.
+
+    Parameters
+    ----------
+    env : simpy.Environment
+    ids : sequence of str
+        The vehicle agents, in agent order.
+    starts : ndarray, shape (n, 3)
+    target : TargetPath
+    params : VehicleParams
+    gains : LQRGains
+    settings : FleetSettings
+    rng : callable
+        ``rng(name) -> numpy.random.Generator``: the world's named streams.
+    """
+
+    def __init__(self, env: simpy.Environment, ids: Sequence[str], starts: NDArray[np.float64],
+                 target: TargetPath, params: VehicleParams, gains: LQRGains,
+                 settings: FleetSettings, rng: Callable[[str], np.random.Generator]) -> None:
+        self.env = env
+        self.ids = list(ids)
+        self.index = {a: i for i, a in enumerate(self.ids)}
+        n = len(self.ids)
+        self.params, self.gains, self.s = params, gains, settings
+        self.target = target
+        self.x = np.zeros((n, 12))
+        self.x[:, :3] = starts
+        tpos, _ = target.state(0.0)
+        self.x[:, 5] = np.arctan2(tpos[1] - starts[:, 1], tpos[0] - starts[:, 0])  # face it
+        self.ref = self.x.copy()
+        self._slot = self.x[:, :3].copy()
+        self._slot_t = 0.0
+        self._rng_nav = rng("nav")
+        self._rng_pinger = rng("pinger")
+        self.nav_err = self._rng_nav.normal(0.0, settings.nav_error_m, (n, 3))
+        self.banks = {a: EstimatorBank(a, [b for b in self.ids if b != a],
+                                       {b: starts[self.index[b]] for b in self.ids},
+                                       dt=settings.estimation_dt,
+                                       process_noise=settings.process_noise,
+                                       measurement_var=settings.measurement_var)
+                      for a in self.ids}
+        self.trackers = {a: self._target_tracker(tpos) for a in self.ids}
+        self._tracker_t = dict.fromkeys(self.ids, 0.0)
+        self.assignments: dict[str, Assignment] = {}
+        # recordings (plain lists, turned into tables at the end)
+        self.state_rows: list[tuple[Any, ...]] = []
+        self.estimate_blocks: list[tuple[Any, ...]] = []
+        self._subject_rows = {a: [self.index[b] for b in self.banks[a].subjects]
+                              for a in self.ids}
+        self.formation_log: list[tuple[float, bool]] = []
+        self.process = env.process(self._run())
+
+    # -- what the link layer asks ----------------------------------------------------------
+    def position_of(self, agent: str) -> tuple[float, float, float]:
+        """True position now (the channel's geometry)."""
+        p = self.x[self.index[agent]]
+        return (float(p[0]), float(p[1]), float(p[2]))
+
+    def nav_position(self, agent: str) -> NDArray[np.float64]:
+        """Where the agent believes it is (true position plus navigation error)."""
+        i = self.index[agent]
+        return self.x[i, :3] + self.nav_err[i]
+
+    def message_of(self, agent: str) -> Callable[[float], PositionMessage]:
+        """What ``agent`` broadcasts at ``t``: its navigated position, stamped ``t``."""
+        def message(t: float) -> PositionMessage:
+            p = self.nav_position(agent)
+            return PositionMessage(t, float(p[0]), float(p[1]), float(p[2]))
+        return message
+
+    def receiver(self, agent: str) -> Callable[[Packet, PositionMessage, RxRecord], None]:
+        """The callback the channel calls when a packet is delivered to ``agent``."""
+        bank = self.banks[agent]
+
+        def receive(packet: Packet, message: PositionMessage, record: RxRecord) -> None:
+            if packet.src in bank.filters:
+                bank.update(packet.src, (message.x, message.y, message.z), message.t,
+                            self.env.now)
+        return receive
+
+    # -- the target tracker ----------------------------------------------------------------
+    def _target_tracker(self, start: NDArray[np.float64]) -> KalmanFilter:
+        kf = KalmanFilter(dim_x=6, dim_z=3)
+        kf.x = np.zeros((6, 1))
+        kf.x[:3, 0] = start
+        kf.P = np.diag([1.0] * 3 + [1.0] * 3)
+        kf.H = np.hstack([np.eye(3), np.zeros((3, 3))])
+        kf.R = np.eye(3) * (self.s.pinger_noise_m**2 + self.s.nav_error_m**2)
+        return kf
+
+    def _track_to(self, agent: str, t: float) -> None:
+        dt = t - self._tracker_t[agent]
+        if dt > 0:
+            kf = self.trackers[agent]
+            kf.F, kf.Q = constant_velocity_FQ(dt, self.s.target_process_noise)
+            kf.predict()
+            self._tracker_t[agent] = t
+
+    def target_estimate(self, agent: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The agent's estimate of the target's position and velocity now."""
+        self._track_to(agent, self.env.now)
+        kf = self.trackers[agent]
+        return kf.x[:3, 0].copy(), kf.x[3:, 0].copy()
+
+    def _ping(self, t: float) -> None:
+        tpos, _ = self.target.state(t)
+        for a in self.ids:
+            rel = tpos - self.x[self.index[a], :3] + self._rng_pinger.normal(
+                0.0, self.s.pinger_noise_m, 3)
+            self._track_to(a, t)
+            self.trackers[a].update((self.nav_position(a) + rel).reshape(3, 1))
+
+    # -- formation -------------------------------------------------------------------------
+    def _formation(self, t: float) -> None:
+        assert self.s.strategy is not None, "a fleet needs a formation strategy"
+        keys = []
+        for a in self.ids:
+            i = self.index[a]
+            bank = self.banks[a]
+            bank.predict_to(t)
+            known = np.empty((len(self.ids), 3))
+            for b in self.ids:
+                known[self.index[b]] = (self.nav_position(a) if b == a
+                                        else bank.estimate(b)[0])
+            tpos, tvel = self.target_estimate(a)
+            result = self.s.strategy(known, tpos, self.s.radius, **self.s.strategy_options)
+            self.assignments[a] = result
+            keys.append(result.key)
+            self._slot[i] = result.points(tpos, self.s.radius)[i]
+            self._vel[i] = tvel
+            self._face[i] = tpos
+        self._slot_t = t
+        self.formation_log.append((t, all(k == keys[0] for k in keys)))
+
+    def _update_refs(self, t: float) -> None:
+        lead = t - self._slot_t
+        pos = self._slot + self._vel * lead
+        self.ref[:, :3] = pos
+        face = self._face + self._vel * lead
+        self.ref[:, 5] = np.arctan2(face[:, 1] - pos[:, 1], face[:, 0] - pos[:, 0])
+        # the set-point moves with the target: feed its velocity forward in body axes
+        psi = self.x[:, 5]
+        c, s = np.cos(psi), np.sin(psi)
+        self.ref[:, 6] = c * self._vel[:, 0] + s * self._vel[:, 1]
+        self.ref[:, 7] = -s * self._vel[:, 0] + c * self._vel[:, 1]
+        self.ref[:, 8] = self._vel[:, 2]
+
+    # -- recording -------------------------------------------------------------------------
+    def _record(self, t: float) -> None:
+        for a in self.ids:
+            self.state_rows.append((t, a, *self.x[self.index[a]].tolist()))
+        tpos, tvel = self.target.state(t)
+        speed = float(math.hypot(tvel[0], tvel[1]))
+        yaw = math.atan2(tvel[1], tvel[0]) if speed > 0 else 0.0
+        self.state_rows.append((t, "target", *tpos.tolist(), 0.0, 0.0, yaw, speed, 0.0,
+                                float(tvel[2]), 0.0, 0.0, 0.0))
+        for a in self.ids:
+            bank = self.banks[a]
+            bank.predict_to(t)
+            # a block per observer: estimates, the upper triangle of their position
+            # covariance, and the truth (turned into estimates.parquet at the end)
+            P = bank.P
+            self.estimate_blocks.append((t, a, bank.subjects, bank.X[:, :3, 0].copy(),
+                                         P[:, [0, 1, 2, 0, 0, 1], [0, 1, 2, 1, 2, 2]],
+                                         self.x[self._subject_rows[a], :3]))
+
+    # -- the process -----------------------------------------------------------------------
+    def _run(self) -> Generator[simpy.events.Event, Any, None]:
+        s = self.s
+        dt = 1.0 / s.control_rate_hz
+        n = len(self.ids)
+        self._vel = np.zeros((n, 3))
+        self._face = np.repeat(self.target.state(0.0)[0][None, :], n, axis=0)
+        a_nav = math.exp(-dt / s.nav_correlation_s)
+        b_nav = s.nav_error_m * math.sqrt(1.0 - a_nav * a_nav)
+        periods = {"formation": 1.0 / s.formation_rate_hz, "ping": 1.0 / s.pinger_rate_hz,
+                   "record": 1.0 / s.output_rate_hz}
+        due = dict.fromkeys(periods, 0)  # in whole periods: exact times, no drift
+        k = 0
+        while True:
+            t = k * dt
+            if t > s.duration + 1e-9:
+                return
+            if due["ping"] * periods["ping"] <= t + 1e-9:
+                self._ping(t)
+                due["ping"] += 1
+            if due["formation"] * periods["formation"] <= t + 1e-9:
+                self._formation(t)
+                due["formation"] += 1
+            if due["record"] * periods["record"] <= t + 1e-9:
+                self._record(t)
+                due["record"] += 1
+            self._update_refs(t)
+            nav_state = self.x.copy()
+            nav_state[:, :3] += self.nav_err
+            x_next, _ = autopilot_step(nav_state, self.ref, self.gains, self.params, dt)
+            x_next[:, :3] -= self.nav_err  # the controller saw the navigated state
+            self.x = x_next
+            self.nav_err = a_nav * self.nav_err + b_nav * self._rng_nav.standard_normal((n, 3))
+            k += 1
+            yield self.env.timeout((k * dt) - self.env.now)
