@@ -6,8 +6,10 @@ pinger tracker of the target, EKF bank and last formation result, and one SimPy 
 advances them all on the control grid:
 
 - every control period (``control.rate_hz``): the LQR autopilot acts on each agent's *own
-  estimate* of its state (true attitude and velocities, position with its navigation error)
-  and the dynamics advance with the thrust the T200 curve delivers;
+  estimate* of its state (true attitude and velocities, position with its navigation error),
+  plus a feed-forward of the thrust that holds the set-point's velocity against drag
+  (``L^+ D(nu_ref) nu_ref``), and the dynamics advance with the thrust the T200 curve
+  delivers;
 - every pinger period: each agent measures the target relative to itself (Gaussian noise) and
   updates its target tracker (a constant-velocity Kalman filter) at its navigated position;
 - every formation period (``formation.rate_hz``): each agent predicts its EKFs to now, runs the
@@ -37,9 +39,11 @@ import simpy
 from filterpy.kalman import KalmanFilter
 from numpy.typing import NDArray
 
-from acomms_sim.agent.control.autopilot import autopilot_step
-from acomms_sim.agent.control.lqr import LQRGains
+from acomms_sim.agent.control.lqr import LQRGains, lqr_thrust
+from acomms_sim.agent.dynamics.integrators import advance
 from acomms_sim.agent.dynamics.params import VehicleParams
+from acomms_sim.agent.dynamics.rigid_body import damping_forces
+from acomms_sim.agent.dynamics.thrusters import delivered_thrust
 from acomms_sim.agent.estimation.bank import EstimatorBank
 from acomms_sim.agent.estimation.motion import constant_velocity_FQ
 from acomms_sim.agent.formation.base import Assignment
@@ -53,6 +57,7 @@ class FleetSettings:
     """Rates, noises and formation options (the scenario's values, as plain numbers)."""
 
     radius: float = 10.0
+    agreement_tolerance_deg: float = 10.0
     strategy: Callable[..., Assignment] | None = None
     strategy_options: dict[str, Any] = field(default_factory=dict)
     control_rate_hz: float = 20.0
@@ -94,6 +99,7 @@ class Fleet:
         self.index = {a: i for i, a in enumerate(self.ids)}
         n = len(self.ids)
         self.params, self.gains, self.s = params, gains, settings
+        self._ff_map = np.linalg.pinv(params.allocation).T  # body force (6,) -> thrust (8,)
         self.target = target
         self.x = np.zeros((n, 12))
         self.x[:, :3] = starts
@@ -185,7 +191,7 @@ class Fleet:
     # -- formation -------------------------------------------------------------------------
     def _formation(self, t: float) -> None:
         assert self.s.strategy is not None, "a fleet needs a formation strategy"
-        keys = []
+        views = []
         for a in self.ids:
             i = self.index[a]
             bank = self.banks[a]
@@ -197,12 +203,13 @@ class Fleet:
             tpos, tvel = self.target_estimate(a)
             result = self.s.strategy(known, tpos, self.s.radius, **self.s.strategy_options)
             self.assignments[a] = result
-            keys.append(result.key)
+            views.append(result)
             self._slot[i] = result.points(tpos, self.s.radius)[i]
             self._vel[i] = tvel
             self._face[i] = tpos
         self._slot_t = t
-        self.formation_log.append((t, all(k == keys[0] for k in keys)))
+        tol = math.radians(self.s.agreement_tolerance_deg)
+        self.formation_log.append((t, all(v.agrees_with(views[0], tol) for v in views)))
 
     def _update_refs(self, t: float) -> None:
         lead = t - self._slot_t
@@ -265,7 +272,13 @@ class Fleet:
             self._update_refs(t)
             nav_state = self.x.copy()
             nav_state[:, :3] += self.nav_err
-            x_next, _ = autopilot_step(nav_state, self.ref, self.gains, self.params, dt)
+            # LQR feedback plus the thrust that holds the reference's speed against drag
+            # (without it the set-point moving with the target leaves a steady lag)
+            command = lqr_thrust(nav_state, self.ref, self.gains) + damping_forces(
+                self.ref[:, 6:], self.params) @ self._ff_map
+            thrust = delivered_thrust(command, self.params.thruster_curve,
+                                      self.params.deadband_compensation)
+            x_next = advance(nav_state, thrust, dt, None, self.params)
             x_next[:, :3] -= self.nav_err  # the controller saw the navigated state
             self.x = x_next
             self.nav_err = a_nav * self.nav_err + b_nav * self._rng_nav.standard_normal((n, 3))

@@ -174,7 +174,8 @@ def build_fleet(s: Scenario, world: World, ids: list[str],
     f, e, n = s.formation, s.estimation, s.sensing
     options: dict[str, Any] = {"candidates": f.candidates, "spacing_weight": f.spacing_weight}
     settings = FleetSettings(
-        radius=f.radius, strategy=STRATEGIES[f.strategy], strategy_options=options,
+        radius=f.radius, agreement_tolerance_deg=f.agreement_tolerance_deg,
+        strategy=STRATEGIES[f.strategy], strategy_options=options,
         control_rate_hz=s.control.rate_hz, formation_rate_hz=f.rate_hz,
         pinger_rate_hz=n.pinger_rate_hz, pinger_noise_m=n.pinger_noise_m,
         nav_error_m=n.nav_error_m, nav_correlation_s=n.nav_correlation_s,

@@ -348,6 +348,8 @@ class FormationConfig(Strict):
     candidates: Annotated[int, Field(ge=3)] = 72
     spacing_weight: NonNeg = Field(2.0, description="paper_score: weight of the clearance term")
     collision_distance: Pos = 1.0
+    agreement_tolerance_deg: Annotated[float, Field(gt=0, le=180)] = Field(
+        10.0, description="two agents agree when every slot they compute is this close")
 
 
 class EstimationConfig(Strict):

@@ -25,6 +25,13 @@ class Assignment:
     angles: NDArray[np.float64] = field(compare=False)
     key: tuple[int, ...] = ()
 
+    def agrees_with(self, other: Assignment, tolerance_rad: float) -> bool:
+        """Whether two agents' views put every agent at the same slot, within
+        ``tolerance_rad`` (estimates differ by centimetres between agents, so an exact match of
+        candidate indices would call two views of the same formation different)."""
+        d = np.angle(np.exp(1j * (self.angles - other.angles)))
+        return bool(np.all(np.abs(d) <= tolerance_rad))
+
     def points(self, centre: NDArray[np.float64], radius: float) -> NDArray[np.float64]:
         """The slots as world points (n, 3), at the centre's depth."""
         c = np.asarray(centre, dtype=float)
