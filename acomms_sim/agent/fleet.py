@@ -42,7 +42,6 @@ from numpy.typing import NDArray
 from acomms_sim.agent.control.lqr import LQRGains, lqr_thrust
 from acomms_sim.agent.dynamics.integrators import advance
 from acomms_sim.agent.dynamics.params import VehicleParams
-from acomms_sim.agent.dynamics.rigid_body import damping_forces
 from acomms_sim.agent.dynamics.thrusters import delivered_thrust
 from acomms_sim.agent.estimation.bank import EstimatorBank
 from acomms_sim.agent.estimation.motion import constant_velocity_FQ
@@ -99,7 +98,10 @@ class Fleet:
         self.index = {a: i for i, a in enumerate(self.ids)}
         n = len(self.ids)
         self.params, self.gains, self.s = params, gains, settings
-        self._ff_map = np.linalg.pinv(params.allocation).T  # body force (6,) -> thrust (8,)
+        # body force -> thrust (8,) for the translational feed-forward
+        self._ff_map = np.linalg.pinv(params.allocation).T[:3]
+        self._drag_l = params.damping_linear[:3]
+        self._drag_q = params.damping_quadratic[:3]
         self.target = target
         self.x = np.zeros((n, 12))
         self.x[:, :3] = starts
@@ -119,6 +121,7 @@ class Fleet:
                       for a in self.ids}
         self.trackers = {a: self._target_tracker(tpos) for a in self.ids}
         self._tracker_t = dict.fromkeys(self.ids, 0.0)
+        self._tracker_fq: dict[float, tuple[NDArray[np.float64], NDArray[np.float64]]] = {}
         self.assignments: dict[str, Assignment] = {}
         # recordings (plain lists, turned into tables at the end)
         self.state_rows: list[tuple[Any, ...]] = []
@@ -170,7 +173,11 @@ class Fleet:
         dt = t - self._tracker_t[agent]
         if dt > 0:
             kf = self.trackers[agent]
-            kf.F, kf.Q = constant_velocity_FQ(dt, self.s.target_process_noise)
+            key = round(dt, 9)
+            fq = self._tracker_fq.get(key)
+            if fq is None:
+                fq = self._tracker_fq[key] = constant_velocity_FQ(dt, self.s.target_process_noise)
+            kf.F, kf.Q = fq
             kf.predict()
             self._tracker_t[agent] = t
 
@@ -217,12 +224,15 @@ class Fleet:
         self.ref[:, :3] = pos
         face = self._face + self._vel * lead
         self.ref[:, 5] = np.arctan2(face[:, 1] - pos[:, 1], face[:, 0] - pos[:, 0])
-        # the set-point moves with the target: feed its velocity forward in body axes
+        # the set-point moves with the target: feed its velocity forward in body axes, and
+        # the thrust that holds that velocity against drag, L^+ (D_l + D_q |v|) v
         psi = self.x[:, 5]
         c, s = np.cos(psi), np.sin(psi)
-        self.ref[:, 6] = c * self._vel[:, 0] + s * self._vel[:, 1]
-        self.ref[:, 7] = -s * self._vel[:, 0] + c * self._vel[:, 1]
-        self.ref[:, 8] = self._vel[:, 2]
+        v = self.ref[:, 6:9]
+        v[:, 0] = c * self._vel[:, 0] + s * self._vel[:, 1]
+        v[:, 1] = -s * self._vel[:, 0] + c * self._vel[:, 1]
+        v[:, 2] = self._vel[:, 2]
+        self._ff_thrust = ((self._drag_l + self._drag_q * np.abs(v)) * v) @ self._ff_map
 
     # -- recording -------------------------------------------------------------------------
     def _record(self, t: float) -> None:
@@ -274,13 +284,14 @@ class Fleet:
             nav_state[:, :3] += self.nav_err
             # LQR feedback plus the thrust that holds the reference's speed against drag
             # (without it the set-point moving with the target leaves a steady lag)
-            command = lqr_thrust(nav_state, self.ref, self.gains) + damping_forces(
-                self.ref[:, 6:], self.params) @ self._ff_map
+            command = lqr_thrust(nav_state, self.ref, self.gains) + self._ff_thrust
             thrust = delivered_thrust(command, self.params.thruster_curve,
                                       self.params.deadband_compensation)
             x_next = advance(nav_state, thrust, dt, None, self.params)
             x_next[:, :3] -= self.nav_err  # the controller saw the navigated state
             self.x = x_next
-            self.nav_err = a_nav * self.nav_err + b_nav * self._rng_nav.standard_normal((n, 3))
+            if k % 1000 == 0:  # the navigation noise, drawn a thousand steps at a time
+                draws = self._rng_nav.standard_normal((1000, n, 3))
+            self.nav_err = a_nav * self.nav_err + b_nav * draws[k % 1000]
             k += 1
             yield self.env.timeout((k * dt) - self.env.now)
