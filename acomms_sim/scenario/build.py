@@ -28,6 +28,8 @@ from acomms_sim.link.mac.base import Mac
 from acomms_sim.link.mac.tdma import Tdma
 from acomms_sim.link.modem import Modem
 from acomms_sim.link.packet import CompactEncoding, Encoding, Float64Encoding, PositionMessage
+from acomms_sim.link.propagation.noise import wenz_noise_psd_db
+from acomms_sim.link.propagation.thorp import thorp_path_loss_db
 from acomms_sim.link.traffic import Broadcaster, periodic_times, poisson_times
 from acomms_sim.scenario.schema import (
     DropoutConfig,
@@ -59,7 +61,15 @@ def _budget(phy: PhyConfig, cfg: SnrLossConfig | None = None) -> LinkBudget:
         return getattr(phy, name) if v is None else v
 
     return LinkBudget(pick("source_level_db"), pick("frequency_khz"), pick("bandwidth_khz"),
-                      pick("spreading"), pick("shipping"), pick("wind_mps"))
+                      pick("spreading"), pick("shipping"), pick("wind_mps"),
+                      PATH_LOSS[phy.path_loss], NOISE[phy.noise])
+
+
+PATH_LOSS: dict[str, Callable[[float, float, float], float]] = {"thorp": thorp_path_loss_db}
+"""``comms.phy.path_loss`` -> ``(distance_m, frequency_khz, spreading) -> dB``."""
+
+NOISE: dict[str, Callable[[float, float, float], float]] = {"wenz": wenz_noise_psd_db}
+"""``comms.phy.noise`` -> ``(frequency_khz, shipping, wind_mps) -> dB re uPa^2/Hz``."""
 
 
 LOSS_MODELS: dict[str, Callable[[Any, np.random.Generator, PhyConfig], LossModel]] = {

@@ -186,6 +186,8 @@ SoundSpeedConfig = (
 class PhyConfig(Strict):
     """The acoustic link budget shared by ``collisions: sinr`` and unset snr-loss terms."""
 
+    path_loss: Literal["thorp"] = Field("thorp", description="spreading + Thorp absorption")
+    noise: Literal["wenz"] = Field("wenz", description="Wenz ambient noise (Stojanovic 2007)")
     source_level_db: float = Field(180.0, description="dB re uPa @ 1 m")
     frequency_khz: Pos = 25.0
     bandwidth_khz: Pos = 5.0

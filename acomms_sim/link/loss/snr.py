@@ -10,12 +10,14 @@ beyond them).
 
 from __future__ import annotations
 
+import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 from acomms_sim.link.loss.base import Verdict
-from acomms_sim.link.propagation.noise import noise_in_band_db
+from acomms_sim.link.propagation.noise import wenz_noise_psd_db
 from acomms_sim.link.propagation.thorp import thorp_path_loss_db
 
 
@@ -35,6 +37,8 @@ class LinkBudget:
         Shipping activity in [0, 1].
     wind_mps : float
         Wind speed (m/s).
+    path_loss_db, noise_psd_db : callable
+        The models chosen by ``comms.phy.path_loss`` and ``comms.phy.noise``.
     """
 
     source_level_db: float = 180.0
@@ -43,17 +47,21 @@ class LinkBudget:
     spreading: float = 1.5
     shipping: float = 0.5
     wind_mps: float = 5.0
+    path_loss_db: Callable[[float, float, float], float] = thorp_path_loss_db
+    """``(distance_m, frequency_khz, spreading) -> dB``."""
+    noise_psd_db: Callable[[float, float, float], float] = wenz_noise_psd_db
+    """``(frequency_khz, shipping, wind_mps) -> dB re uPa^2/Hz``."""
 
     @property
     def noise_db(self) -> float:
-        """In-band noise level (dB re uPa^2)."""
-        return noise_in_band_db(self.frequency_khz, self.bandwidth_khz, self.shipping,
-                                self.wind_mps)
+        """In-band noise level (dB re uPa^2): ``N(f) + 10 log10(B)``."""
+        return self.noise_psd_db(self.frequency_khz, self.shipping, self.wind_mps) + (
+            10.0 * math.log10(self.bandwidth_khz * 1000.0))
 
     def received_level_db(self, dist_m: float) -> float:
         """SL - TL at ``dist_m`` (dB re uPa)."""
-        return self.source_level_db - thorp_path_loss_db(dist_m, self.frequency_khz,
-                                                         self.spreading)
+        return self.source_level_db - self.path_loss_db(dist_m, self.frequency_khz,
+                                                        self.spreading)
 
     def snr_db(self, dist_m: float) -> float:
         """Narrow-band SNR at ``dist_m`` (dB)."""
