@@ -74,3 +74,21 @@ def test_paper_dropout_pattern_keeps_the_formation():
     assert res.metrics["comms"]["drops_by_cause"] == {"tx_dropout": 350 + 200}
     states = res.states()
     assert set(states.id.unique()) == {"auv1", "auv2", "auv3", "target"}
+
+
+def test_closed_loop_model_predicts_a_silent_agent_far_better():
+    # auv2 silent from 20 s while the target cruises at 0.3 m/s: a constant-velocity EKF
+    # extrapolates auv2's last velocity; the closed-loop model steers the estimate to the slot
+    # the observer's own formation plans for auv2, where auv2 really goes
+    def silent_rmse(model):
+        res = acomms_sim.run(tracking(120.0, 0.3, comms={
+            **PERFECT, "dropouts": [{"node": "auv2", "start": 20}]},
+            estimation={"motion_model": model}))
+        e = res.estimates()
+        e = e[(e.subject == "auv2") & (e.t > 60)]
+        return float(np.sqrt(np.mean(e.err_m**2))), float(e.nees.mean())
+
+    cv, _ = silent_rmse("constant_velocity")
+    cl, cl_nees = silent_rmse("closed_loop")
+    assert cl < 1.0 and cl < 0.2 * cv
+    assert 1.0 < cl_nees < 10.0  # 3 for a perfectly consistent 3-D error

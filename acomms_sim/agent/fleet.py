@@ -44,6 +44,7 @@ from acomms_sim.agent.dynamics.integrators import advance
 from acomms_sim.agent.dynamics.params import VehicleParams
 from acomms_sim.agent.dynamics.thrusters import delivered_thrust
 from acomms_sim.agent.estimation.bank import EstimatorBank
+from acomms_sim.agent.estimation.closed_loop import closed_loop_step
 from acomms_sim.agent.estimation.motion import constant_velocity_FQ
 from acomms_sim.agent.formation.base import Assignment
 from acomms_sim.link.packet import Packet, PositionMessage
@@ -66,6 +67,8 @@ class FleetSettings:
     nav_error_m: float = 0.2
     nav_correlation_s: float = 60.0
     estimation_dt: float = 0.05
+    motion_model: str = "constant_velocity"
+    closed_loop_noise: float = 0.15
     process_noise: float = 0.05
     measurement_var: float = 0.04
     target_process_noise: float = 0.5
@@ -117,8 +120,17 @@ class Fleet:
                                        {b: starts[self.index[b]] for b in self.ids},
                                        dt=settings.estimation_dt,
                                        process_noise=settings.process_noise,
-                                       measurement_var=settings.measurement_var)
+                                       measurement_var=settings.measurement_var,
+                                       motion_model=settings.motion_model,
+                                       initial_states={b: self.x[self.index[b]]
+                                                       for b in self.ids},
+                                       closed_loop_noise=settings.closed_loop_noise)
                       for a in self.ids}
+        # closed loop: what each observer plans for each subject (slot, velocity, facing)
+        self._plan_slot = {a: self.x[[self.index[b] for b in self.banks[a].subjects], :3].copy()
+                           for a in self.ids}
+        self._plan_vel = {a: np.zeros((n - 1, 3)) for a in self.ids}
+        self._plan_face = {a: np.repeat(tpos[None], n - 1, axis=0) for a in self.ids}
         self.trackers = {a: self._target_tracker(tpos) for a in self.ids}
         self._tracker_t = dict.fromkeys(self.ids, 0.0)
         self._tracker_fq: dict[float, tuple[NDArray[np.float64], NDArray[np.float64]]] = {}
@@ -211,9 +223,14 @@ class Fleet:
             result = self.s.strategy(known, tpos, self.s.radius, **self.s.strategy_options)
             self.assignments[a] = result
             views.append(result)
-            self._slot[i] = result.points(tpos, self.s.radius)[i]
+            points = result.points(tpos, self.s.radius)
+            self._slot[i] = points[i]
             self._vel[i] = tvel
             self._face[i] = tpos
+            rows = self._subject_rows[a]
+            self._plan_slot[a] = points[rows]
+            self._plan_vel[a][:] = tvel
+            self._plan_face[a][:] = tpos
         self._slot_t = t
         tol = math.radians(self.s.agreement_tolerance_deg)
         self.formation_log.append((t, all(v.agrees_with(views[0], tol) for v in views)))
@@ -233,6 +250,34 @@ class Fleet:
         v[:, 1] = -s * self._vel[:, 0] + c * self._vel[:, 1]
         v[:, 2] = self._vel[:, 2]
         self._ff_thrust = ((self._drag_l + self._drag_q * np.abs(v)) * v) @ self._ff_map
+
+    def _predict_closed_loop(self, t: float) -> None:
+        """One estimator step of every closed-loop filter of every observer, batched: each
+        subject steered by its autopilot to the slot its observer planned for it."""
+        lead = t - self._slot_t
+        xs, refs = [], []
+        for a in self.ids:
+            bank = self.banks[a]
+            x = bank.X[:, :, 0]
+            pos = self._plan_slot[a] + self._plan_vel[a] * lead
+            face = self._plan_face[a] + self._plan_vel[a] * lead
+            ref = np.zeros_like(x)
+            ref[:, :3] = pos
+            ref[:, 5] = np.arctan2(face[:, 1] - pos[:, 1], face[:, 0] - pos[:, 0])
+            c, s = np.cos(x[:, 5]), np.sin(x[:, 5])
+            vel = self._plan_vel[a]
+            ref[:, 6] = c * vel[:, 0] + s * vel[:, 1]
+            ref[:, 7] = -s * vel[:, 0] + c * vel[:, 1]
+            ref[:, 8] = vel[:, 2]
+            xs.append(x)
+            refs.append(ref)
+        x_next, F = closed_loop_step(np.concatenate(xs), np.concatenate(refs), self.params,
+                                     self.gains, self.s.estimation_dt)
+        start = 0
+        for a in self.ids:
+            m = len(self.banks[a].subjects)
+            self.banks[a].apply_step(x_next[start:start + m], F[start:start + m])
+            start += m
 
     # -- recording -------------------------------------------------------------------------
     def _record(self, t: float) -> None:
@@ -265,11 +310,15 @@ class Fleet:
         periods = {"formation": 1.0 / s.formation_rate_hz, "ping": 1.0 / s.pinger_rate_hz,
                    "record": 1.0 / s.output_rate_hz}
         due = dict.fromkeys(periods, 0)  # in whole periods: exact times, no drift
+        closed_loop = s.motion_model == "closed_loop"
+        est_every = max(1, round(s.estimation_dt / dt))
         k = 0
         while True:
             t = k * dt
             if t > s.duration + 1e-9:
                 return
+            if closed_loop and k % est_every == 0 and k > 0:
+                self._predict_closed_loop(t)
             if due["ping"] * periods["ping"] <= t + 1e-9:
                 self._ping(t)
                 due["ping"] += 1

@@ -359,6 +359,7 @@ class EstimationConfig(Strict):
     dt: Pos = Field(0.05, description="s, the estimators' prediction step")
     process_noise: Pos = Field(0.05, description="m^2/s^3, acceleration noise of the EKFs")
     target_process_noise: Pos = Field(0.5, description="m^2/s^3, of the target tracker")
+    closed_loop_noise: Pos = Field(0.15, description="m^2/s, closed_loop model's random walk")
 
 
 class SensingConfig(Strict):

@@ -35,6 +35,7 @@ import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
 from numpy.typing import ArrayLike, NDArray
 
+from acomms_sim.agent.estimation.closed_loop import delayed_position_H12, delayed_position_h12
 from acomms_sim.agent.estimation.motion import (
     constant_velocity_FQ,
     delayed_position_H,
@@ -60,28 +61,56 @@ class EstimatorBank:
         Variance (m^2) of each reported position value.
     initial_pos_var, initial_vel_var : float
         Initial covariance (m^2, (m/s)^2).
+    motion_model : {"constant_velocity", "closed_loop"}
+        The 6-state model of ``motion.py`` or the 12-state vehicle of ``closed_loop.py``.
+    initial_states : mapping, optional
+        ``subject -> (12,)`` start states for the closed-loop model.
+    closed_loop_noise : float
+        m^2/s: the closed-loop model's process noise (position and velocity random walk),
+        0.15 by default: with it the mean NEES of a silent subject's estimate comes to about
+        3 (consistent) in the tests' tracking runs.
     """
 
     def __init__(self, owner: str, subjects: Sequence[str],
                  starts: Mapping[str, ArrayLike], *, dt: float = 0.05,
                  process_noise: float = 0.05, measurement_var: float = 0.04,
-                 initial_pos_var: float = 0.25, initial_vel_var: float = 0.04) -> None:
+                 initial_pos_var: float = 0.25, initial_vel_var: float = 0.04,
+                 motion_model: str = "constant_velocity",
+                 initial_states: Mapping[str, ArrayLike] | None = None,
+                 closed_loop_noise: float = 0.15) -> None:
+        if motion_model not in ("constant_velocity", "closed_loop"):
+            raise ValueError(f"unknown motion model {motion_model!r}")
         self.owner = owner
         self.subjects = list(subjects)
         self.dt = dt
         self.q = process_noise
         self.measurement_var = measurement_var
+        self.motion_model = motion_model
+        self.dim_x = dim = 6 if motion_model == "constant_velocity" else 12
         self.filters: dict[str, ExtendedKalmanFilter] = {}
         self.last_update: dict[str, float] = {}
         self._steps = 0  # grid steps predicted so far (time = steps * dt)
         self._FQ: dict[int, tuple[NDArray[np.float64], NDArray[np.float64]]] = {}
         m = len(self.subjects)
-        self.X = np.zeros((m, 6, 1))
-        self.P = np.repeat(np.diag([initial_pos_var] * 3 + [initial_vel_var] * 3)[None], m, 0)
+        self.X = np.zeros((m, dim, 1))
+        if dim == 6:
+            p0 = np.diag([initial_pos_var] * 3 + [initial_vel_var] * 3)
+        else:  # position, attitude, body velocities, body rates
+            p0 = np.diag([initial_pos_var] * 3 + [1e-3] * 3 + [initial_vel_var] * 3
+                         + [1e-4] * 3)
+            # closed-loop process noise per step: the model is good but not the subject's
+            # own (its navigation error, its own target fix and plan): a random walk of
+            # ``closed_loop_noise`` m^2/s on the positions, as much on the velocities
+            # per s, a little on attitude
+            self.Q12 = np.diag([closed_loop_noise * dt] * 3 + [1e-6 * dt] * 3
+                               + [closed_loop_noise * dt] * 3 + [1e-4 * dt] * 3)
+        self.P = np.repeat(p0[None], m, 0)
         self._row = {s: i for i, s in enumerate(self.subjects)}
         for i, s in enumerate(self.subjects):
+            if initial_states is not None and dim == 12:
+                self.X[i, :, 0] = np.asarray(initial_states[s], dtype=float)
             self.X[i, :3, 0] = np.asarray(starts[s], dtype=float)
-            ekf = ExtendedKalmanFilter(dim_x=6, dim_z=3)
+            ekf = ExtendedKalmanFilter(dim_x=dim, dim_z=3)
             ekf.x, ekf.P = self.X[i], self.P[i]  # views into the bank's arrays
             ekf.R = np.eye(3) * measurement_var
             self.filters[s] = ekf
@@ -99,7 +128,10 @@ class EstimatorBank:
         return fq
 
     def predict_to(self, t: float) -> None:
-        """Predict every filter to the last grid point at or before ``t``."""
+        """Predict every filter to the last grid point at or before ``t`` (constant velocity;
+        closed-loop banks are stepped by their owner with ``apply_step``)."""
+        if self.motion_model != "constant_velocity":
+            return
         target = int(math.floor(t / self.dt + 1e-9))
         n = target - self._steps
         if n <= 0:
@@ -111,6 +143,13 @@ class EstimatorBank:
         self.P[...] = F @ self.P @ F.T + Q
         self._steps = target
 
+    def apply_step(self, x_next: NDArray[np.float64], F: NDArray[np.float64]) -> None:
+        """One closed-loop prediction of every filter: ``x = f(x)`` given as ``x_next`` (m, 12)
+        and ``P = F P F' + Q`` with the Jacobians ``F`` (m, 12, 12)."""
+        self.X[:, :, 0] = x_next
+        self.P[...] = F @ self.P @ np.transpose(F, (0, 2, 1)) + self.Q12
+        self._steps += 1
+
     def update(self, subject: str, position: ArrayLike, t_msg: float, t_now: float) -> None:
         """Fuse a delivered position of ``subject`` stamped ``t_msg``, received at ``t_now``."""
         self.predict_to(t_now)
@@ -118,8 +157,12 @@ class EstimatorBank:
         delay = max(self.t - t_msg, 0.0)
         z = np.asarray(position, dtype=float).reshape(3, 1)
         R = np.eye(3) * (self.measurement_var + self.q * delay**3 / 3.0)
-        H = delayed_position_H(delay)
-        ekf.update(z, lambda x: H, lambda x: delayed_position_h(x, delay), R=R)
+        if self.dim_x == 6:
+            H = delayed_position_H(delay)
+            ekf.update(z, lambda x: H, lambda x: delayed_position_h(x, delay), R=R)
+        else:
+            ekf.update(z, lambda x: delayed_position_H12(x[:, 0], delay),
+                       lambda x: delayed_position_h12(x[:, 0], delay).reshape(3, 1), R=R)
         i = self._row[subject]
         self.X[i], self.P[i] = ekf.x, ekf.P
         ekf.x, ekf.P = self.X[i], self.P[i]
@@ -131,7 +174,7 @@ class EstimatorBank:
         return ekf.x[:3, 0].copy(), ekf.P[:3, :3].copy()
 
     def state(self, subject: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Full state (6,) and covariance (6, 6)."""
+        """Full state (6,) or (12,) and its covariance."""
         ekf = self.filters[subject]
         return ekf.x[:, 0].copy(), ekf.P.copy()
 

@@ -1,0 +1,95 @@
+"""The closed-loop motion model: the other agent's vehicle under its LQR, steered to its plan.
+
+Lives here: ``closed_loop_step``, the EKF's process model ``f`` for ``estimation.motion_model:
+closed_loop`` and its Jacobian, and the measurement model of a delayed position for the 12-state
+vehicle. Not here: the bank that holds the filters (``bank.py``), the constant-velocity model
+(``motion.py``).
+
+The idea is the paper's reference [2] (Sotzing & Lane): while another agent is silent, predict
+what it is doing by running *its* mission logic. Here each agent knows the others' vehicle and
+autopilot (the same model it runs itself) and steers each estimate to where its own formation
+computation says that agent should go: ``f(x) = advance(x, T200(LQR(x, r) + feed-forward), dt)``
+with ``r`` that agent's slot, moving with the target's estimated velocity. The Jacobian
+``F = df/dx`` is taken by central differences of ``f`` (all filters and all 12 directions in
+one batched call), so the covariance follows the nonlinear closed loop, saturation included.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from acomms_sim.agent.control.lqr import LQRGains, lqr_thrust
+from acomms_sim.agent.dynamics.integrators import advance
+from acomms_sim.agent.dynamics.params import VehicleParams
+from acomms_sim.agent.dynamics.thrusters import delivered_thrust
+
+
+def feedforward_thrust(ref: NDArray[np.float64], params: VehicleParams) -> NDArray[np.float64]:
+    """Thrust (n, 8) holding the reference's body velocities against drag: ``L^+ D(v) v``."""
+    v = ref[:, 6:9]
+    tau = (params.damping_linear[:3] + params.damping_quadratic[:3] * np.abs(v)) * v
+    return tau @ np.linalg.pinv(params.allocation).T[:3]
+
+
+def closed_loop_f(x: NDArray[np.float64], ref: NDArray[np.float64], params: VehicleParams,
+                  gains: LQRGains, dt: float) -> NDArray[np.float64]:
+    """One step of ``dt`` of vehicles ``x`` (n, 12) under the autopilot toward ``ref``."""
+    command = lqr_thrust(x, ref, gains) + feedforward_thrust(ref, params)
+    thrust = delivered_thrust(command, params.thruster_curve, params.deadband_compensation)
+    return advance(x, thrust, dt, 1, params)
+
+
+def closed_loop_step(x: NDArray[np.float64], ref: NDArray[np.float64], params: VehicleParams,
+                     gains: LQRGains, dt: float, eps: float = 1e-4
+                     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``f(x)`` and its Jacobian for m vehicles at once.
+
+    Parameters
+    ----------
+    x, ref : ndarray, shape (m, 12)
+    params, gains : the vehicle and its autopilot
+    dt : float
+        The estimator step.
+    eps : float
+        Central-difference step (state units).
+
+    Returns
+    -------
+    x_next : ndarray, shape (m, 12)
+    F : ndarray, shape (m, 12, 12)
+    """
+    m = len(x)
+    pert = np.concatenate([np.eye(12), -np.eye(12)]) * eps  # (24, 12)
+    xs = np.concatenate([x, (x[:, None, :] + pert[None]).reshape(-1, 12)])
+    refs = np.concatenate([ref, np.repeat(ref, 24, axis=0)])
+    out = closed_loop_f(xs, refs, params, gains, dt)
+    x_next = out[:m]
+    plus_minus = out[m:].reshape(m, 2, 12, 12)  # (filter, sign, direction, component)
+    F = np.transpose((plus_minus[:, 0] - plus_minus[:, 1]) / (2 * eps), (0, 2, 1))
+    return x_next, F
+
+
+def delayed_position_h12(x: NDArray[np.float64], delay: float) -> NDArray[np.float64]:
+    """Position ``delay`` s ago of a 12-state vehicle, retrodicted along its world velocity
+    (heading only: roll and pitch stay small): ``p - delay (Rz(psi) [u, v], w)``."""
+    psi = x[5]
+    c, s = np.cos(psi), np.sin(psi)
+    u, v, w = x[6], x[7], x[8]
+    return np.array([x[0] - delay * (c * u - s * v), x[1] - delay * (s * u + c * v),
+                     x[2] - delay * w])
+
+
+def delayed_position_H12(x: NDArray[np.float64], delay: float) -> NDArray[np.float64]:
+    """Jacobian (3, 12) of ``delayed_position_h12``."""
+    psi = x[5]
+    c, s = np.cos(psi), np.sin(psi)
+    u, v = x[6], x[7]
+    H = np.zeros((3, 12))
+    H[:, :3] = np.eye(3)
+    H[0, 5] = -delay * (-s * u - c * v)
+    H[1, 5] = -delay * (c * u - s * v)
+    H[0, 6], H[0, 7] = -delay * c, delay * s
+    H[1, 6], H[1, 7] = -delay * s, -delay * c
+    H[2, 8] = -delay
+    return H
