@@ -35,7 +35,11 @@ import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
 from numpy.typing import ArrayLike, NDArray
 
-from acomms_sim.agent.estimation.closed_loop import delayed_position_H12, delayed_position_h12
+from acomms_sim.agent.estimation.closed_loop import (
+    constrain,
+    delayed_position_H12,
+    delayed_position_h12,
+)
 from acomms_sim.agent.estimation.motion import (
     constant_velocity_FQ,
     delayed_position_H,
@@ -165,6 +169,8 @@ class EstimatorBank:
                        lambda x: delayed_position_h12(x[:, 0], delay).reshape(3, 1), R=R)
         i = self._row[subject]
         self.X[i], self.P[i] = ekf.x, ekf.P
+        if self.dim_x == 12:
+            constrain(self.X[i, :, 0][None, :])
         ekf.x, ekf.P = self.X[i], self.P[i]
         self.last_update[subject] = t_msg
 

@@ -32,9 +32,22 @@ def feedforward_thrust(ref: NDArray[np.float64], params: VehicleParams) -> NDArr
     return tau @ np.linalg.pinv(params.allocation).T[:3]
 
 
+STATE_BOUNDS = np.array([np.inf] * 3 + [0.8, 0.8, np.inf] + [3.0] * 3 + [2.0] * 3)
+"""Bounds of an estimated vehicle state (roll and pitch 0.8 rad, body speeds 3 m/s, body rates
+2 rad/s): the attitude is never measured, and an update that pushes it through its cross-
+covariance beyond what the vehicle can do would make the model's dynamics diverge."""
+
+
+def constrain(x: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Project estimated states (n, 12) onto ``STATE_BOUNDS`` (in place; returns ``x``)."""
+    np.clip(x, -STATE_BOUNDS, STATE_BOUNDS, out=x)
+    return x
+
+
 def closed_loop_f(x: NDArray[np.float64], ref: NDArray[np.float64], params: VehicleParams,
                   gains: LQRGains, dt: float) -> NDArray[np.float64]:
     """One step of ``dt`` of vehicles ``x`` (n, 12) under the autopilot toward ``ref``."""
+    x = constrain(x.copy())
     command = lqr_thrust(x, ref, gains) + feedforward_thrust(ref, params)
     thrust = delivered_thrust(command, params.thruster_curve, params.deadband_compensation)
     return advance(x, thrust, dt, 1, params)
