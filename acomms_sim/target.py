@@ -16,6 +16,7 @@ unless waypoints change it.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -97,7 +98,7 @@ class Piecewise:
 
 
 def segments_path(start: tuple[float, float, float],
-                  segments: list[tuple[float, float, float | None, float]]) -> Piecewise:
+                  segments: Sequence[tuple[float, float, float | None, float]]) -> Piecewise:
     """A path from ``(duration, speed, heading_deg or None = keep, turn_rate_deg_s)`` items."""
     arcs = []
     t, p, h = 0.0, tuple(float(v) for v in start), 0.0

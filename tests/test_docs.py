@@ -28,7 +28,17 @@ def blocks(lang: str) -> list[tuple[str, str]]:
 
 @pytest.mark.parametrize(("where", "code"), blocks("python"), ids=lambda x: x[:40])
 def test_python_examples_run(where, code, tmp_path, monkeypatch):
+    # the examples read runs by these names: give them small synthetic ones
+    import shutil
+
+    from acomms_sim.trace.synth import synthetic_run
+
     monkeypatch.chdir(tmp_path)
+    if "runs/" in code or "big/" in code:
+        for name in ("demo", "paper-fig5"):
+            synthetic_run(f"runs/{name}")
+        Path("big").mkdir()
+        shutil.copy("runs/demo/trace.jsonl", "big/trace.jsonl")
     exec(compile(textwrap.dedent(code), where, "exec"), {"__name__": "__docs__"})
 
 

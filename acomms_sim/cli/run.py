@@ -126,8 +126,34 @@ def run_command(
         _summary(m, out_dir)
 
 
+def _impact_line(out_dir: Path) -> str | None:
+    """What the comms cost the estimates: error against age of information."""
+    if not (out_dir / "estimates.parquet").is_file():
+        return None
+    from acomms_sim.analysis.impact import impact_summary
+
+    try:
+        imp = impact_summary(out_dir)
+    except (FileNotFoundError, ValueError):
+        return None
+    if not imp.get("samples"):
+        return None
+    r, slope = imp.get("pearson_r"), imp.get("error_growth_m_per_s")
+    return (f"estimation error {_num(imp.get('error_mean_m'))} m mean; against age of "
+            f"information r = {_num(r)}, +{_num(slope)} m per s of AoI "
+            "(acomms-sim trace impact)")
+
+
+def _formation_line(f: dict[str, Any]) -> str:
+    held = f"LOST for {f['lost_time_s']:.0f} s" if f["lost"] else "held"
+    return (f"{held}; radial error {_num(f['radial_error_mean_m'])} m mean, spacing "
+            f"{_num(f['spacing_error_mean_deg'])} deg, {f['collisions']} collisions, "
+            f"agreement {_num(f['agreement_fraction'])}")
+
+
 def _summary(m: dict[str, Any], out_dir: Path) -> None:
     c = m["comms"]
+    f = m.get("formation")
     lost = ", ".join(f"{k} {v}" for k, v in c["lost_by_cause"].items()) or "none"
     rows = [
         ("scenario", f"{m['scenario']} (seed {m['seed']}, {m['duration_s']:g} s, "
@@ -138,6 +164,8 @@ def _summary(m: dict[str, Any], out_dir: Path) -> None:
         ("latency / AoI", f"{_num(c['latency_mean_s'])} s mean latency, "
                           f"{_num(c['aoi_mean_s'])} s mean age of information"),
         ("channel", f"{c['channel_utilization']:.3f} utilisation"),
+        *([("formation", _formation_line(f))] if f else []),
+        *([("comms cost", line)] if (line := _impact_line(out_dir)) else []),
         ("runtime", f"{m['runtime']['wall_s']:.2f} s wall, "
                     f"{m['runtime']['realtime_factor']:.0f}x real time"),
         ("output", str(out_dir)),
