@@ -49,15 +49,14 @@ class Streams:
 
 
 class CountingEnvironment(simpy.Environment):
-    """A SimPy environment that counts the events it processes (``metrics.runtime.events``)."""
+    """A SimPy environment that can say how many events were scheduled on it
+    (``metrics.runtime.events``), without a cost per event: SimPy numbers every scheduled event
+    from a counter, and reading it once at the end takes one number from it."""
 
-    def __init__(self, initial_time: float = 0.0) -> None:
-        super().__init__(initial_time)
-        self.events_processed = 0
-
-    def step(self) -> None:
-        self.events_processed += 1
-        super().step()
+    @property
+    def events_scheduled(self) -> int:
+        """Events scheduled so far (read sparingly: each read takes one id)."""
+        return next(self._eid)  # type: ignore[attr-defined]
 
 
 @dataclass
@@ -141,4 +140,4 @@ class World:
         if not interrupted:
             env.run()  # drain: every packet on air gets all its receptions resolved
         return RunStats(time.perf_counter() - wall0, min(env.now, self.duration),
-                        env.events_processed, interrupted)
+                        env.events_scheduled, interrupted)

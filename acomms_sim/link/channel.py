@@ -35,7 +35,7 @@ import numpy as np
 import simpy
 
 from acomms_sim.link.hooks import TraceHooks
-from acomms_sim.link.loss.base import PHYSICAL_CAUSES, LossModel
+from acomms_sim.link.loss.base import NO_LOSS, PHYSICAL_CAUSES, LossModel, NoLoss
 from acomms_sim.link.loss.schedule import DropoutSchedule
 from acomms_sim.link.loss.snr import LinkBudget
 from acomms_sim.link.packet import Encoding, Packet, PositionMessage
@@ -134,6 +134,10 @@ class Channel:
         self._last_tx: dict[str, tuple[float, float]] = {}
         self._max_airtime = 0.0
         self.receptions_resolved = 0
+        # per sender: its receivers and their links' loss models (None: no loss, skip the call)
+        self._fanout = {src: [(dst, None if isinstance(losses[(src, dst)], NoLoss)
+                               else losses[(src, dst)]) for dst in self.nodes if dst != src]
+                        for src in self.nodes}
         self._tx_hooks = hooks.on_tx
         self._rx_hooks = hooks.on_rx
 
@@ -159,17 +163,14 @@ class Channel:
         schedule = self.schedule
         sinr = self.collisions == "sinr"
         collide = self.collisions != "none"
-        losses = self.losses
         horizon = t0 - self._max_airtime
         timeout = self.env.timeout
         on_last_bit = self._on_last_bit
-        for dst in self.nodes:
-            if dst == src:
-                continue
+        for dst, loss in self._fanout[src]:
             dist = math.dist(p_src, position_of(dst))
             t_start = t0 + dist / c
             t_end = t_start + airtime
-            verdict = losses[(src, dst)].evaluate(dist)
+            verdict = loss.evaluate(dist) if loss is not None else NO_LOSS
             cause = verdict.cause
             if schedule:
                 if schedule.rx_blocked(dst, t_start, t_end):
