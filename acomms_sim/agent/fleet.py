@@ -61,6 +61,8 @@ class FleetSettings:
     strategy: Callable[..., Assignment] | None = None
     strategy_options: dict[str, Any] = field(default_factory=dict)
     control_rate_hz: float = 20.0
+    substeps: int | None = None
+    """RK4 steps per control period (None: chosen from the state, see ``auto_substeps``)."""
     formation_rate_hz: float = 1.0
     pinger_rate_hz: float = 1.0
     pinger_noise_m: float = 0.3
@@ -336,7 +338,7 @@ class Fleet:
             command = lqr_thrust(nav_state, self.ref, self.gains) + self._ff_thrust
             thrust = delivered_thrust(command, self.params.thruster_curve,
                                       self.params.deadband_compensation)
-            x_next = advance(nav_state, thrust, dt, None, self.params)
+            x_next = advance(nav_state, thrust, dt, s.substeps, self.params)
             x_next[:, :3] -= self.nav_err  # the controller saw the navigated state
             self.x = x_next
             if k % 1000 == 0:  # the navigation noise, drawn a thousand steps at a time

@@ -50,7 +50,7 @@ def closed_loop_f(x: NDArray[np.float64], ref: NDArray[np.float64], params: Vehi
     x = constrain(x.copy())
     command = lqr_thrust(x, ref, gains) + feedforward_thrust(ref, params)
     thrust = delivered_thrust(command, params.thruster_curve, params.deadband_compensation)
-    return advance(x, thrust, dt, 1, params)
+    return advance(x, thrust, dt, None, params)
 
 
 def closed_loop_step(x: NDArray[np.float64], ref: NDArray[np.float64], params: VehicleParams,
