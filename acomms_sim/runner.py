@@ -121,7 +121,7 @@ def trace_header(s: Scenario) -> dict[str, Any]:
 
 def run(scenario: Scenario | str | Path, out: str | Path | None = None, *,
         force: bool = False, on_progress: Callable[[float], None] | None = None,
-        should_stop: Callable[[], bool] | None = None) -> Results:
+        should_stop: Callable[[], bool] | None = None, plots: bool = False) -> Results:
     """Run a scenario.
 
     Parameters
@@ -133,6 +133,9 @@ def run(scenario: Scenario | str | Path, out: str | Path | None = None, *,
         Overwrite a non-empty output folder.
     on_progress, should_stop : callable, optional
         See ``World.run``.
+    plots : bool
+        Also write trajectories.png, errors.png and comms.png into ``out`` (the CLI does,
+        unless ``--no-plots``).
 
     Returns
     -------
@@ -195,6 +198,10 @@ def run(scenario: Scenario | str | Path, out: str | Path | None = None, *,
     if out_dir is not None:
         (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n",
                                               encoding="utf-8")
+        if plots and not stats.interrupted:
+            from acomms_sim.analysis.plots import plot_run
+
+            plot_run(out_dir)
     return Results(s, metrics, out_dir, memory, states, estimates)
 
 

@@ -112,7 +112,7 @@ def run_command(
         warnings.simplefilter("ignore")
         try:
             results = run(s, out_dir, force=force, on_progress=progress,
-                          should_stop=lambda: stop.set)
+                          should_stop=lambda: stop.set, plots=not no_plots)
         except OutputExistsError as exc:
             raise fail(f"error: {exc}") from None
         finally:
@@ -185,6 +185,70 @@ def _summary(m: dict[str, Any], out_dir: Path) -> None:
 
 def _num(x: float | None) -> str:
     return "-" if x is None else f"{x:.3f}"
+
+
+@app.command("plot")
+def plot_command(
+    run: Annotated[Path, typer.Argument(help="A run's output folder.")],
+    out: Annotated[Path | None, typer.Option("--out", "-o", help="Folder for the PNGs "
+                                             "[default: the run folder].")] = None,
+) -> None:
+    """Draw trajectories.png (the paper's Fig. 4 style: target green, agents blue, silent
+    stretches red), errors.png (formation and estimation error) and comms.png."""
+    from acomms_sim.analysis.plots import plot_run
+
+    folder = run.parent if run.name == "trace.jsonl" else run
+    for needed in ("trace.jsonl", "states.parquet"):
+        if not (folder / needed).is_file():
+            raise fail(f"error: {folder}: no {needed} (expected a run's output folder)")
+    for path in plot_run(folder, out):
+        typer.echo(str(path))
+
+
+@app.command("dropouts")
+def dropouts_command(
+    scenario: Annotated[str, typer.Argument(help="A scenario file or bundled name.")],
+    out: Annotated[Path | None, typer.Option("--out", "-o", help="Also draw the schedule "
+                                             "into this PNG.")] = None,
+    set_: Annotated[list[str] | None, typer.Option("--set", help="Override a key.")] = None,
+    seed: Annotated[int | None, typer.Option(help="Override the seed (random outages).")
+                    ] = None,
+) -> None:
+    """The resolved dropout schedule (random outages expanded into their windows) as a table;
+    with -o, drawn as a timeline."""
+    from acomms_sim.runner import trace_header
+    from acomms_sim.scenario import load
+    from acomms_sim.scenario.build import expand_outages
+
+    with user_errors():
+        loaded = load(scenario, set_ or [], seed=seed)
+    _print_warnings(loaded.warnings)
+    s = expand_outages(loaded.scenario)
+    windows = trace_header(s)["dropouts"]
+    rows = [(w["node"] or f"{w['link'][0]} -> {w['link'][1]}", w["mode"] or "link",
+             f"{w['start']:g}", "end" if w["end"] is None else f"{w['end']:g}",
+             f"{(w['end'] if w['end'] is not None else s.duration) - w['start']:g}")
+            for w in sorted(windows, key=lambda w: (w["start"], str(w["node"])))]
+    if is_terminal():
+        from rich.console import Console
+        from rich.table import Table
+
+        table = Table("node / link", "mode", "start (s)", "end (s)", "length (s)",
+                      title=f"{s.name}: {len(rows)} dropout windows over {s.duration:g} s")
+        for r in rows:
+            table.add_row(*r)
+        Console().print(table)
+    else:
+        typer.echo("node\tmode\tstart\tend\tlength")
+        for r in rows:
+            typer.echo("\t".join(r))
+    if out is not None:
+        from acomms_sim.analysis.plots import plot_dropouts
+
+        if not out.parent.exists():
+            raise fail(f"error: {out.parent}: no such folder")
+        plot_dropouts(windows, s.agents.ids(), s.duration, out, title=f"{s.name}: dropouts")
+        typer.echo(str(out))
 
 
 @app.command("validate")
