@@ -92,3 +92,35 @@ def test_closed_loop_model_predicts_a_silent_agent_far_better():
     cl, cl_nees = silent_rmse("closed_loop")
     assert cl < 1.0 and cl < 0.2 * cv
     assert 1.0 < cl_nees < 10.0  # 3 for a perfectly consistent 3-D error
+
+
+def test_a_strategy_sees_only_what_its_agent_knows(monkeypatch):
+    # wrap the strategy: every call's positions must be the caller's navigated position and its
+    # EKF estimates of the others, and the target its own track, never the true states
+    from acomms_sim.agent import fleet as fleet_mod
+    from acomms_sim.agent.formation import paper_score
+    from acomms_sim.scenario.build import build_world
+
+    s = tracking(10.0, 0.3, comms=PERFECT)
+    world = build_world(s)
+    f = world.fleet
+    checked = []
+
+    def spy(positions, target, radius, **kw):
+        k = len(checked) % 3  # agents call in agent order at each formation update
+        me = f.ids[k]
+        pos = np.asarray(positions)
+        assert np.allclose(pos[k], f.nav_position(me))
+        for j, other in enumerate(f.ids):
+            if other != me:
+                assert np.allclose(pos[j], f.banks[me].estimate(other)[0])
+        truth = np.array([f.position_of(a) for a in f.ids])
+        tgt_truth = f.target.state(world.env.now)[0]
+        checked.append((np.abs(pos - truth).max(), np.abs(np.asarray(target) - tgt_truth).max()))
+        return paper_score(positions, target, radius, **kw)
+
+    monkeypatch.setattr(f, "s", fleet_mod.FleetSettings(**{**f.s.__dict__, "strategy": spy}))
+    world.run()
+    assert len(checked) == 3 * 11  # three agents, formation at 0, 1, ..., 10 s
+    # after the first update the inputs differ from the truth (navigation and pinger noise)
+    assert all(dp > 1e-3 and dt > 1e-3 for dp, dt in checked[3:])

@@ -76,3 +76,17 @@ def test_scenario_reference_mentions_every_key():
                                                                                "control"}
     missing = sorted(k for k in keys if f"`{k}`" not in text and f"{k}" not in text)
     assert missing == []
+
+
+def test_paper_figures_script_runs(tmp_path):
+    import subprocess
+    import sys
+
+    out = tmp_path / "figs"
+    proc = subprocess.run([sys.executable, str(ROOT / "docs" / "make_paper_figures.py"),
+                           "--out", str(out), "--duration", "20", "paper-fig3", "paper-fig5"],
+                          capture_output=True, text=True, check=True, timeout=600)
+    rows = [line for line in proc.stdout.splitlines() if line.startswith("| paper-fig")]
+    assert [r.split(" | ")[0] for r in rows] == ["| paper-fig3", "| paper-fig5"]
+    assert (out / "paper-fig5.png").stat().st_size > 20_000
+    assert (out / "paper-fig5-errors.png").is_file()

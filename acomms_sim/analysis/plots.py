@@ -122,12 +122,14 @@ def plot_errors(run: str | os.PathLike[str], out: str | os.PathLike[str], *,
     ax1.axhline(0.5 * radius, color="k", ls="--", lw=0.8, label="0.5 radius (lost)")
     ax1.set_ylabel("radial error (m)")
     ax1.set_yscale("symlog", linthresh=1.0)
+    ax1.set_ylim(bottom=0.0)
     ax1.legend(fontsize=7, ncol=4)
     ax1.grid(alpha=0.3)
     for (obs, subj), g in estimates.groupby(["observer", "subject"], observed=True):
         ax2.plot(g.t, g.err_m, lw=0.8, label=f"{obs} of {subj}")
     ax2.set_ylabel("estimation error (m)")
     ax2.set_yscale("symlog", linthresh=1.0)
+    ax2.set_ylim(bottom=0.0)
     ax2.set_xlabel("t (s)")
     ax2.grid(alpha=0.3)
     if estimates["observer"].nunique() <= 4:
@@ -166,6 +168,7 @@ def plot_comms(run: str | os.PathLike[str], out: str | os.PathLike[str], *,
     ax2.set_ylabel("age of information (s)")
     ax2.set_xlabel("t (s)")
     ax2.set_yscale("symlog", linthresh=2.0)
+    ax2.set_ylim(bottom=0.0)
     for ax in (ax1, ax2):
         ax.grid(alpha=0.3)
         _shade_dropouts(ax, header)

@@ -1,0 +1,64 @@
+"""Reproduce the paper's Figs. 3-9: run each bundled paper scenario and keep its figures.
+
+Run: ``python docs/make_paper_figures.py [--out docs/figures/paper] [--duration S]``
+
+For each of paper-fig3 .. paper-fig9 it runs the scenario into a temporary folder, copies
+``trajectories.png`` (and, for the LQR step, the state plot) to ``OUT/<name>.png`` and
+``errors.png`` to ``OUT/<name>-errors.png``, and prints one markdown table row of metrics per
+scenario (the table in docs/paper-figures.md). ``--duration`` shortens every run (the tests use
+it); the published figures are made without it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import tempfile
+import warnings
+from pathlib import Path
+
+import acomms_sim
+from acomms_sim.analysis.plots import plot_run
+
+NAMES = [f"paper-fig{k}" for k in range(3, 10)]
+
+
+def row(name: str, m: dict) -> str:
+    f = m["formation"] or {}
+    e = m["estimation"] or {}
+
+    def n(x: float | None, fmt: str = ".2f") -> str:
+        return "-" if x is None else format(x, fmt)
+
+    lost = f"yes ({f['lost_time_s']:.0f} s)" if f.get("lost") else "no"
+    return (f"| {name} | {n(f.get('radial_error_mean_m'))} | "
+            f"{n(f.get('spacing_error_mean_deg'), '.1f')} | {lost} | {f.get('collisions', '-')} | "
+            f"{n(f.get('agreement_fraction'))} | {n(e.get('position_rmse_m'), '.1f')} | "
+            f"{n(m['comms']['pdr']) if m['comms']['receptions'] else '-'} |")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", type=Path, default=Path(__file__).parent / "figures" / "paper")
+    ap.add_argument("--duration", type=float, default=None)
+    ap.add_argument("names", nargs="*", default=NAMES)
+    args = ap.parse_args()
+    args.out.mkdir(parents=True, exist_ok=True)
+    print("| scenario | radial error (m) | spacing error (deg) | lost | collisions | "
+          "agreement | estimation RMSE (m) | PDR |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
+    with tempfile.TemporaryDirectory() as tmp, warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for name in args.names:
+            run_dir = Path(tmp) / name
+            s = acomms_sim.load_scenario(name, duration=args.duration)
+            res = acomms_sim.run(s, run_dir)
+            plot_run(run_dir)
+            shutil.copy(run_dir / "trajectories.png", args.out / f"{name}.png")
+            if (run_dir / "errors.png").is_file():
+                shutil.copy(run_dir / "errors.png", args.out / f"{name}-errors.png")
+            print(row(name, res.metrics))
+
+
+if __name__ == "__main__":
+    main()
