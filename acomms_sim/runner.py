@@ -121,7 +121,9 @@ def trace_header(s: Scenario) -> dict[str, Any]:
 
 def run(scenario: Scenario | str | Path, out: str | Path | None = None, *,
         force: bool = False, on_progress: Callable[[float], None] | None = None,
-        should_stop: Callable[[], bool] | None = None, plots: bool = False) -> Results:
+        should_stop: Callable[[], bool] | None = None, plots: bool = False,
+        build_options: dict[str, Any] | None = None,
+        driver: Callable[[Any], Any] | None = None) -> Results:
     """Run a scenario.
 
     Parameters
@@ -136,6 +138,11 @@ def run(scenario: Scenario | str | Path, out: str | Path | None = None, *,
     plots : bool
         Also write trajectories.png, errors.png and comms.png into ``out`` (the CLI does,
         unless ``--no-plots``).
+    build_options : dict, optional
+        Passed to ``scenario.build.build_world`` (``env``, ``target``).
+    driver : callable, optional
+        ``driver(world) -> RunStats`` runs the world instead of ``World.run`` (the interactive
+        mode's window loop).
 
     Returns
     -------
@@ -158,7 +165,7 @@ def run(scenario: Scenario | str | Path, out: str | Path | None = None, *,
     if out_dir is not None:
         prepare_out(out_dir, force)
         (out_dir / "scenario.resolved.yaml").write_text(dump_resolved(s), encoding="utf-8")
-    world = build_world(s)
+    world = build_world(s, **(build_options or {}))
     counter = CommsCounter(world.nodes, s.duration)
     world.hooks.subscribe(counter)
     memory: MemorySink | None = None
@@ -170,7 +177,8 @@ def run(scenario: Scenario | str | Path, out: str | Path | None = None, *,
         memory = MemorySink()
         world.hooks.subscribe(memory)
     try:
-        stats = world.run(on_progress=on_progress, should_stop=should_stop)
+        stats = (driver(world) if driver is not None
+                 else world.run(on_progress=on_progress, should_stop=should_stop))
     finally:
         if sink is not None:
             sink.close()

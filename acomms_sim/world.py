@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 import simpy
+import simpy.rt
 
 from acomms_sim.link.channel import Channel
 from acomms_sim.link.hooks import TraceHooks
@@ -57,6 +58,14 @@ class CountingEnvironment(simpy.Environment):
     def events_scheduled(self) -> int:
         """Events scheduled so far (read sparingly: each read takes one id)."""
         return next(self._eid)  # type: ignore[attr-defined]
+
+
+class CountingRealtimeEnvironment(simpy.rt.RealtimeEnvironment, CountingEnvironment):
+    """The real-time environment of the interactive mode: ``factor`` wall seconds per
+    simulated second (``1 / speed-up``), not strict (a slow frame is not an error)."""
+
+    def __init__(self, factor: float = 1.0) -> None:
+        simpy.rt.RealtimeEnvironment.__init__(self, 0.0, factor=factor, strict=False)
 
 
 @dataclass
@@ -109,6 +118,21 @@ class World:
     def __post_init__(self) -> None:
         self.streams = Streams(self.seed)
 
+    def start(self) -> None:
+        """Start what registered itself to start with the run (once)."""
+        for start in self.starters:
+            start(self)
+        self.starters = []
+
+    def advance_to(self, t: float) -> None:
+        """Simulate up to (not including the events at) time ``t``."""
+        if t > self.env.now:
+            self.env.run(until=t)
+
+    def drain(self) -> None:
+        """After the end: resolve every packet still on air (so each tx has all its rx)."""
+        self.env.run()
+
     def run(self, *, on_progress: Callable[[float], None] | None = None,
             should_stop: Callable[[], bool] | None = None, chunk_s: float = 1.0) -> RunStats:
         """Simulate ``[0, duration]``, then resolve what is still on air.
@@ -123,21 +147,20 @@ class World:
         chunk_s : float
             Simulated seconds per chunk.
         """
-        for start in self.starters:
-            start(self)
+        self.start()
         wall0 = time.perf_counter()
         env = self.env
         interrupted = False
         t = env.now
         while t < self.duration:
             t = min(t + chunk_s, self.duration)
-            env.run(until=t)
+            self.advance_to(t)
             if on_progress is not None:
                 on_progress(t)
             if should_stop is not None and should_stop():
                 interrupted = True
                 break
         if not interrupted:
-            env.run()  # drain: every packet on air gets all its receptions resolved
+            self.drain()
         return RunStats(time.perf_counter() - wall0, min(env.now, self.duration),
                         env.events_scheduled, interrupted)

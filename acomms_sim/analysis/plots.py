@@ -200,7 +200,7 @@ def plot_dropouts(windows: list[dict[str, Any]], nodes: list[str], duration: flo
     from matplotlib.patches import Patch
 
     handles = [Patch(facecolor=colour[m], hatch=hatch[m], alpha=0.7, edgecolor="k",
-                     label={None: "link down"}.get(m, f"node {m}"))
+                     label="link down" if m is None else f"node {m}")
                for m in ("tx", "rx", "both", None)]
     ax.set_yticks(range(len(rows)), rows)
     ax.invert_yaxis()

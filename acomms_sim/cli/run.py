@@ -92,6 +92,12 @@ def run_command(
                                                         "folder.")] = False,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress bar or "
                                                               "summary.")] = False,
+    interactive: Annotated[bool, typer.Option(
+        "--interactive", help="Open a live window paced in real time; the arrow keys steer "
+                              "the target (speed and heading), space stops it, q quits.")
+    ] = False,
+    speedup: Annotated[float, typer.Option(help="With --interactive: simulated seconds per "
+                                                "wall second.", min=0.01)] = 1.0,
 ) -> None:
     """Run one scenario and write its output folder (trace.jsonl, metrics.json, ...).
 
@@ -107,12 +113,17 @@ def run_command(
     _print_warnings(loaded.warnings)
     s = loaded.scenario
     out_dir = out if out is not None else Path("runs") / s.name
-    progress = _Progress(s.duration, enabled=not quiet and is_terminal())
+    session = None
+    if interactive:
+        session = _interactive_session(s, speedup)
+    progress = _Progress(s.duration, enabled=not quiet and is_terminal() and not interactive)
     with _StopFlag() as stop, user_errors(), warnings.catch_warnings():
         warnings.simplefilter("ignore")
         try:
             results = run(s, out_dir, force=force, on_progress=progress,
-                          should_stop=lambda: stop.set, plots=not no_plots)
+                          should_stop=lambda: stop.set, plots=not no_plots,
+                          build_options=session.build_options if session else None,
+                          driver=session.drive if session else None)
         except OutputExistsError as exc:
             raise fail(f"error: {exc}") from None
         finally:
@@ -124,6 +135,28 @@ def run_command(
         raise typer.Exit(EXIT_INTERRUPTED)
     if not quiet:
         _summary(m, out_dir)
+
+
+def _interactive_session(s: Any, speedup: float) -> Any:
+    """The live window's session, or a clear error when no window can be opened."""
+    import os
+
+    import matplotlib
+
+    from acomms_sim.interactive import InteractiveSession
+    from acomms_sim.scenario.build import vehicle_ids
+
+    if not vehicle_ids(s):
+        raise fail("error: --interactive steers the target of vehicle agents; this scenario has "
+                   "only static nodes")
+    backend = matplotlib.get_backend().lower()
+    headless = backend in ("agg", "pdf", "svg", "ps", "cairo", "template") or (
+        os.name == "posix" and not os.environ.get("DISPLAY")
+        and not os.environ.get("WAYLAND_DISPLAY") and "macosx" not in backend)
+    if headless:
+        raise fail(f"error: --interactive needs a display (matplotlib backend {backend!r}, "
+                   "no DISPLAY); run without --interactive, or on a desktop")
+    return InteractiveSession(s, speedup=speedup)
 
 
 def _impact_line(out_dir: Path) -> str | None:

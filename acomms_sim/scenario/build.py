@@ -47,7 +47,7 @@ from acomms_sim.target import (
     segments_path,
     waypoints_path,
 )
-from acomms_sim.world import Streams, World
+from acomms_sim.world import CountingEnvironment, Streams, World
 
 
 class BuildError(ValueError):
@@ -174,7 +174,8 @@ def vehicle_ids(s: Scenario) -> list[str]:
 
 
 def build_fleet(s: Scenario, world: World, ids: list[str],
-                positions: dict[str, tuple[float, float, float]]) -> Fleet:
+                positions: dict[str, tuple[float, float, float]],
+                target: TargetPath | None = None) -> Fleet:
     """The vehicle agents' processes."""
     if s.estimation.motion_model == "closed_loop":
         ratio = s.estimation.dt * s.control.rate_hz
@@ -200,18 +201,24 @@ def build_fleet(s: Scenario, world: World, ids: list[str],
         target_process_noise=e.target_process_noise, output_rate_hz=s.output.state_rate,
         duration=s.duration)
     starts = np.array([positions[i] for i in ids], dtype=float)
-    return Fleet(world.env, ids, starts, target_path(s, world.streams), params, gains,
-                 settings, world.streams.get)
+    path = target if target is not None else target_path(s, world.streams)
+    return Fleet(world.env, ids, starts, path, params, gains, settings, world.streams.get)
 
 
-def build_world(s: Scenario) -> World:
-    """A World ready to run for scenario ``s`` (outages already expanded)."""
+def build_world(s: Scenario, *, env: CountingEnvironment | None = None,
+                target: TargetPath | None = None) -> World:
+    """A World ready to run for scenario ``s`` (outages already expanded).
+
+    ``env`` replaces the simulation environment (the interactive mode's real-time one) and
+    ``target`` the scenario's target path (the interactive mode's steered target).
+    """
     ids = s.agents.ids()
-    world = World(s.name, s.seed, s.duration, ids)
+    world = (World(s.name, s.seed, s.duration, ids) if env is None
+             else World(s.name, s.seed, s.duration, ids, env=env))
     world.schedule = schedule_of(s)
     positions = start_positions(s)
     moving = vehicle_ids(s)
-    fleet = build_fleet(s, world, moving, positions) if moving else None
+    fleet = build_fleet(s, world, moving, positions, target) if moving else None
     world.fleet = fleet
 
     def position_of(node: str) -> tuple[float, float, float]:
