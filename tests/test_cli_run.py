@@ -86,6 +86,20 @@ def test_resolved_scenario_reproduces_the_trace_byte_for_byte(tmp_path):
     assert ta.splitlines()[1:] != tc.splitlines()[1:]
 
 
+def test_vehicle_runs_reproduce_byte_for_byte(tmp_path):
+    # with dynamics, estimation, formation, noise and dropouts in the loop
+    a, b = tmp_path / "a", tmp_path / "b"
+    args = ["--duration", "40", "--no-plots", "-q", "--set", "comms.payload_noise_var=0.01"]
+    assert runner.invoke(app, ["run", "paper-fig6", "-o", str(a), *args]).exit_code == 0
+    assert runner.invoke(app, ["run", str(a / "scenario.resolved.yaml"), "-o", str(b),
+                               "--no-plots", "-q"]).exit_code == 0
+    assert (a / "trace.jsonl").read_bytes() == (b / "trace.jsonl").read_bytes()
+    import pandas as pd
+
+    pd.testing.assert_frame_equal(pd.read_parquet(a / "states.parquet"),
+                                  pd.read_parquet(b / "states.parquet"))
+
+
 def test_sigint_leaves_valid_partial_outputs(tmp_path):
     # A long run, interrupted: exit 130, metrics says interrupted, every trace line parses.
     out = tmp_path / "long"
