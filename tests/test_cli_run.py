@@ -101,17 +101,23 @@ def test_vehicle_runs_reproduce_byte_for_byte(tmp_path):
 
 
 def test_sigint_leaves_valid_partial_outputs(tmp_path):
-    # A long run, interrupted: exit 130, metrics says interrupted, every trace line parses.
+    # A long run, interrupted once it is under way (its trace has been flushed at least once):
+    # exit 130, metrics says interrupted, every trace line parses.
+    import signal
+    import time
+
     out = tmp_path / "long"
-    code = ("import os, signal, threading, sys\n"
-            "from acomms_sim.cli import main\n"
-            "threading.Timer(1.5, lambda: os.kill(os.getpid(), signal.SIGINT)).start()\n"
-            f"sys.argv = ['acomms-sim', 'run', 'aloha-ring', '-o', {str(out)!r}, "
-            "'--duration', '86400', '--quiet']\n"
-            "main()\n")
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          timeout=120)
-    assert proc.returncode == 130, proc.stderr
+    proc = subprocess.Popen([sys.executable, "-m", "acomms_sim", "run", "aloha-ring", "-o",
+                             str(out), "--duration", "86400", "--quiet"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    trace = out / "trace.jsonl"
+    deadline = time.monotonic() + 120
+    while not (trace.is_file() and trace.stat().st_size > 10_000):
+        assert proc.poll() is None and time.monotonic() < deadline, proc.stderr
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
     m = json.loads((out / "metrics.json").read_text())
     assert m["interrupted"] is True and 0 < m["runtime"]["sim_time_s"] < 86400
     lines = (out / "trace.jsonl").read_text().splitlines()
