@@ -44,7 +44,7 @@ from acomms_sim.agent.dynamics.integrators import advance
 from acomms_sim.agent.dynamics.params import VehicleParams
 from acomms_sim.agent.dynamics.thrusters import delivered_thrust
 from acomms_sim.agent.estimation.bank import EstimatorBank
-from acomms_sim.agent.estimation.closed_loop import closed_loop_step
+from acomms_sim.agent.estimation.closed_loop import closed_loop_step, feedforward_thrust
 from acomms_sim.agent.estimation.motion import constant_velocity_FQ
 from acomms_sim.agent.formation.base import Assignment
 from acomms_sim.link.packet import Packet, PositionMessage
@@ -103,10 +103,6 @@ class Fleet:
         self.index = {a: i for i, a in enumerate(self.ids)}
         n = len(self.ids)
         self.params, self.gains, self.s = params, gains, settings
-        # body force -> thrust (8,) for the translational feed-forward
-        self._ff_map = np.linalg.pinv(params.allocation).T[:3]
-        self._drag_l = params.damping_linear[:3]
-        self._drag_q = params.damping_quadratic[:3]
         self.target = target
         self.x = np.zeros((n, 12))
         self.x[:, :3] = starts
@@ -251,7 +247,7 @@ class Fleet:
         v[:, 0] = c * self._vel[:, 0] + s * self._vel[:, 1]
         v[:, 1] = -s * self._vel[:, 0] + c * self._vel[:, 1]
         v[:, 2] = self._vel[:, 2]
-        self._ff_thrust = ((self._drag_l + self._drag_q * np.abs(v)) * v) @ self._ff_map
+        self._ff_thrust = feedforward_thrust(self.ref, self.params)
 
     def _predict_closed_loop(self, t: float) -> None:
         """One estimator step of every closed-loop filter of every observer, batched: each

@@ -16,6 +16,8 @@ one batched call), so the covariance follows the nonlinear closed loop, saturati
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -25,11 +27,18 @@ from acomms_sim.agent.dynamics.params import VehicleParams
 from acomms_sim.agent.dynamics.thrusters import delivered_thrust
 
 
+@functools.lru_cache(maxsize=8)
+def _force_to_thrust(params: VehicleParams) -> NDArray[np.float64]:
+    """The rows of ``(L^+)'`` that map a body force (X, Y, Z) to thrusts (3, 8)."""
+    return np.linalg.pinv(params.allocation).T[:3]
+
+
 def feedforward_thrust(ref: NDArray[np.float64], params: VehicleParams) -> NDArray[np.float64]:
-    """Thrust (n, 8) holding the reference's body velocities against drag: ``L^+ D(v) v``."""
+    """Thrust (n, 8) holding the reference's body velocities (columns 6-8) against drag:
+    ``L^+ (D_l + D_q |v|) v``, the feed-forward the agents' autopilots add."""
     v = ref[:, 6:9]
     tau = (params.damping_linear[:3] + params.damping_quadratic[:3] * np.abs(v)) * v
-    return tau @ np.linalg.pinv(params.allocation).T[:3]
+    return tau @ _force_to_thrust(params)
 
 
 STATE_BOUNDS = np.array([np.inf] * 3 + [0.8, 0.8, np.inf] + [3.0] * 3 + [2.0] * 3)
