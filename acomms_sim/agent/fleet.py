@@ -44,7 +44,11 @@ from acomms_sim.agent.dynamics.integrators import advance
 from acomms_sim.agent.dynamics.params import VehicleParams
 from acomms_sim.agent.dynamics.thrusters import delivered_thrust
 from acomms_sim.agent.estimation.bank import EstimatorBank
-from acomms_sim.agent.estimation.closed_loop import closed_loop_step, feedforward_thrust
+from acomms_sim.agent.estimation.closed_loop import (
+    closed_loop_step,
+    feedforward_thrust,
+    force_to_thrust,
+)
 from acomms_sim.agent.estimation.motion import constant_velocity_FQ
 from acomms_sim.agent.formation.base import Assignment
 from acomms_sim.link.packet import Packet, PositionMessage
@@ -103,6 +107,7 @@ class Fleet:
         self.index = {a: i for i, a in enumerate(self.ids)}
         n = len(self.ids)
         self.params, self.gains, self.s = params, gains, settings
+        self._force_map = force_to_thrust(params)
         self.target = target
         self.x = np.zeros((n, 12))
         self.x[:, :3] = starts
@@ -247,7 +252,7 @@ class Fleet:
         v[:, 0] = c * self._vel[:, 0] + s * self._vel[:, 1]
         v[:, 1] = -s * self._vel[:, 0] + c * self._vel[:, 1]
         v[:, 2] = self._vel[:, 2]
-        self._ff_thrust = feedforward_thrust(self.ref, self.params)
+        self._ff_thrust = feedforward_thrust(self.ref, self.params, self._force_map)
 
     def _predict_closed_loop(self, t: float) -> None:
         """One estimator step of every closed-loop filter of every observer, batched: each
@@ -270,7 +275,7 @@ class Fleet:
             xs.append(x)
             refs.append(ref)
         x_next, F = closed_loop_step(np.concatenate(xs), np.concatenate(refs), self.params,
-                                     self.gains, self.s.estimation_dt)
+                                     self.gains, self.s.estimation_dt, self._force_map)
         start = 0
         for a in self.ids:
             m = len(self.banks[a].subjects)

@@ -16,8 +16,6 @@ one batched call), so the covariance follows the nonlinear closed loop, saturati
 
 from __future__ import annotations
 
-import functools
-
 import numpy as np
 from numpy.typing import NDArray
 
@@ -27,18 +25,19 @@ from acomms_sim.agent.dynamics.params import VehicleParams
 from acomms_sim.agent.dynamics.thrusters import delivered_thrust
 
 
-@functools.lru_cache(maxsize=8)
-def _force_to_thrust(params: VehicleParams) -> NDArray[np.float64]:
-    """The rows of ``(L^+)'`` that map a body force (X, Y, Z) to thrusts (3, 8)."""
-    return np.linalg.pinv(params.allocation).T[:3]
+def force_to_thrust(params: VehicleParams) -> NDArray[np.float64]:
+    """The rows of ``(L^+)'`` that map a body force (X, Y, Z) to thrusts: (3, 8)."""
+    return np.asarray(np.linalg.pinv(params.allocation).T[:3], dtype=np.float64)
 
 
-def feedforward_thrust(ref: NDArray[np.float64], params: VehicleParams) -> NDArray[np.float64]:
+def feedforward_thrust(ref: NDArray[np.float64], params: VehicleParams,
+                       force_map: NDArray[np.float64]) -> NDArray[np.float64]:
     """Thrust (n, 8) holding the reference's body velocities (columns 6-8) against drag:
-    ``L^+ (D_l + D_q |v|) v``, the feed-forward the agents' autopilots add."""
+    ``L^+ (D_l + D_q |v|) v``, the feed-forward the agents' autopilots add (``force_map`` from
+    ``force_to_thrust``, computed once per vehicle)."""
     v = ref[:, 6:9]
     tau = (params.damping_linear[:3] + params.damping_quadratic[:3] * np.abs(v)) * v
-    return tau @ _force_to_thrust(params)
+    return tau @ force_map
 
 
 STATE_BOUNDS = np.array([np.inf] * 3 + [0.8, 0.8, np.inf] + [3.0] * 3 + [2.0] * 3)
@@ -54,17 +53,18 @@ def constrain(x: NDArray[np.float64]) -> NDArray[np.float64]:
 
 
 def closed_loop_f(x: NDArray[np.float64], ref: NDArray[np.float64], params: VehicleParams,
-                  gains: LQRGains, dt: float) -> NDArray[np.float64]:
+                  gains: LQRGains, dt: float, force_map: NDArray[np.float64]
+                  ) -> NDArray[np.float64]:
     """One step of ``dt`` of vehicles ``x`` (n, 12) under the autopilot toward ``ref``."""
     x = constrain(x.copy())
-    command = lqr_thrust(x, ref, gains) + feedforward_thrust(ref, params)
+    command = lqr_thrust(x, ref, gains) + feedforward_thrust(ref, params, force_map)
     thrust = delivered_thrust(command, params.thruster_curve, params.deadband_compensation)
     return advance(x, thrust, dt, None, params)
 
 
 def closed_loop_step(x: NDArray[np.float64], ref: NDArray[np.float64], params: VehicleParams,
-                     gains: LQRGains, dt: float, eps: float = 1e-4
-                     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+                     gains: LQRGains, dt: float, force_map: NDArray[np.float64],
+                     eps: float = 1e-4) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """``f(x)`` and its Jacobian for m vehicles at once.
 
     Parameters
@@ -73,6 +73,8 @@ def closed_loop_step(x: NDArray[np.float64], ref: NDArray[np.float64], params: V
     params, gains : the vehicle and its autopilot
     dt : float
         The estimator step.
+    force_map : ndarray, shape (3, 8)
+        ``force_to_thrust(params)``.
     eps : float
         Central-difference step (state units).
 
@@ -85,7 +87,7 @@ def closed_loop_step(x: NDArray[np.float64], ref: NDArray[np.float64], params: V
     pert = np.concatenate([np.eye(12), -np.eye(12)]) * eps  # (24, 12)
     xs = np.concatenate([x, (x[:, None, :] + pert[None]).reshape(-1, 12)])
     refs = np.concatenate([ref, np.repeat(ref, 24, axis=0)])
-    out = closed_loop_f(xs, refs, params, gains, dt)
+    out = closed_loop_f(xs, refs, params, gains, dt, force_map)
     x_next = out[:m]
     plus_minus = out[m:].reshape(m, 2, 12, 12)  # (filter, sign, direction, component)
     F = np.transpose((plus_minus[:, 0] - plus_minus[:, 1]) / (2 * eps), (0, 2, 1))
