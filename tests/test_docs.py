@@ -16,11 +16,15 @@ from acomms_sim.scenario.schema import Scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+# the trace tutorial's blocks need its bundled run first: tests/trace/test_docs.py runs them
+OWN_TESTS = {"inspecting-traces.md"}
 
 
 def blocks(lang: str) -> list[tuple[str, str]]:
     out = []
     for doc in DOCS:
+        if doc.name in OWN_TESTS:
+            continue
         for i, code in enumerate(re.findall(rf"```{lang}\n(.*?)```", doc.read_text(), re.S)):
             out.append((f"{doc.name}#{i}", code))
     return out
