@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import signal
 import time
 import warnings
@@ -226,8 +227,12 @@ def plot_command(
     out: Annotated[Path | None, typer.Option("--out", "-o", help="Folder for the PNGs "
                                              "[default: the run folder].")] = None,
 ) -> None:
-    """Draw trajectories.png (the paper's Fig. 4 style: target green, agents blue, silent
-    stretches red), errors.png (formation and estimation error) and comms.png."""
+    """Draw a run's figures: trajectories.png, errors.png and comms.png.
+
+    trajectories.png is in the paper's Fig. 4 style (target green, agents blue, silent
+    stretches red); errors.png shows the formation and estimation error against time, with
+    the dropout windows shaded; comms.png the deliveries per link and the age of information.
+    """
     from acomms_sim.analysis.plots import plot_run
 
     folder = run.parent if run.name == "trace.jsonl" else run
@@ -247,8 +252,10 @@ def dropouts_command(
     seed: Annotated[int | None, typer.Option(help="Override the seed (random outages).")
                     ] = None,
 ) -> None:
-    """The resolved dropout schedule (random outages expanded into their windows) as a table;
-    with -o, drawn as a timeline."""
+    """Print a scenario's resolved dropout schedule; with -o, draw it.
+
+    Random outage generators (comms.outages) are expanded into the windows the run will use.
+    """
     from acomms_sim.runner import trace_header
     from acomms_sim.scenario import load
     from acomms_sim.scenario.build import expand_outages
@@ -317,7 +324,8 @@ def scenarios_command() -> None:
     for name, path in bundled_scenarios().items():
         data = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
         text = " ".join(str(data.get("description", "")).split())
-        rows.append((name, text.split(". ")[0].rstrip(".") + "."))
+        first = re.split(r"(?<!Fig)(?<!e\.g)\.\s", text, maxsplit=1)[0].rstrip(".")
+        rows.append((name, first + "."))
     if is_terminal():
         from rich.console import Console
         from rich.table import Table
