@@ -173,6 +173,7 @@ def run(scenario: Scenario | str | Path, out: str | Path | None = None, *,
     if out_dir is not None:
         sink = JsonlSink(out_dir / "trace.jsonl", trace_header(s))
         world.hooks.subscribe(sink)
+        world.tickers.append(sink.tick)
     else:
         memory = MemorySink()
         world.hooks.subscribe(memory)

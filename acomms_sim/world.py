@@ -112,6 +112,8 @@ class World:
     packet_ids: PacketIds = field(default_factory=PacketIds)
     fleet: Any = None
     """The vehicle agents (``agent.fleet.Fleet``), if any."""
+    tickers: list[Callable[[], None]] = field(default_factory=list)
+    """Called each time simulated time has advanced (the trace sink flushes on the clock)."""
     starters: list[Callable[[World], None]] = field(default_factory=list)
     """Called once when the run starts (agent processes register themselves here)."""
 
@@ -128,6 +130,8 @@ class World:
         """Simulate up to (not including the events at) time ``t``."""
         if t > self.env.now:
             self.env.run(until=t)
+        for tick in self.tickers:
+            tick()
 
     def drain(self) -> None:
         """After the end: resolve every packet still on air (so each tx has all its rx)."""

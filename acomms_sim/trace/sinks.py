@@ -53,6 +53,7 @@ class JsonlSink:
         self._names: dict[str, str] = {}
         self._buf: list[str] = []
         self._fh.write(json.dumps({"schema": SCHEMA, **header}) + "\n")
+        self._fh.flush()  # a reader following the run sees what it is at once
         self.records = 0
 
     def _n(self, node: str) -> str:
@@ -63,11 +64,19 @@ class JsonlSink:
 
     def _write(self, line: str) -> None:
         # Lines are gathered and written in batches: one write call per line costs as much as
-        # formatting it. The batch is bounded, and the clock is read once per batch.
+        # formatting it. ``tick``, called by the world as simulated time advances, makes sure
+        # nothing waits longer than the flush period, however slow the run.
         buf = self._buf
         buf.append(line)
         if len(buf) >= 512:
             self._drain()
+
+    def tick(self) -> None:
+        """Write out and flush what has waited a flush period of wall time or more."""
+        if self._fh is not None and time.monotonic() - self._last_flush >= self._flush_every:
+            self._drain()
+            self._fh.flush()
+            self._last_flush = time.monotonic()
 
     def _drain(self) -> None:
         assert self._fh is not None, "the sink is closed"
