@@ -231,9 +231,10 @@ def _fields_of(tp: Any) -> list[type[BaseModel]]:
     return []
 
 
-def _model_at(data: Any, path: Path_) -> type[BaseModel] | None:
+def _model_at(data: Any, path: Path_, root: type[BaseModel] = Scenario
+              ) -> type[BaseModel] | None:
     """The schema model of the mapping at ``path`` in the raw data (by its fields and kind)."""
-    models: list[type[BaseModel]] = [Scenario]
+    models: list[type[BaseModel]] = [root]
     node = data
     for part in path:
         if isinstance(part, int):
@@ -271,7 +272,7 @@ def _expected(err: dict[str, Any]) -> str:
 
 
 def _translate(exc: ValidationError, data: Any, marks: _Marks, filename: str,
-               origin: dict[Path_, str]) -> list[Issue]:
+               origin: dict[Path_, str], model: type[BaseModel] = Scenario) -> list[Issue]:
     errs = exc.errors(include_url=False)
     located: list[tuple[Path_, bool, Any]] = []
     for err in errs:
@@ -295,8 +296,8 @@ def _translate(exc: ValidationError, data: Any, marks: _Marks, filename: str,
         t = first["type"]
         if t == "extra_forbidden":
             key = str(path[-1])
-            model = _model_at(data, path[:-1])
-            choices = sorted(model.model_fields) if model is not None else []
+            found_model = _model_at(data, path[:-1], model)
+            choices = sorted(found_model.model_fields) if found_model is not None else []
             close = difflib.get_close_matches(key, choices, n=1)
             msg = f"unknown key {key!r}" + (f"; did you mean {close[0]!r}?" if close else "") + (
                 f" (expected one of: {', '.join(choices)})" if choices else "")

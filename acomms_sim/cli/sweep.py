@@ -1,0 +1,96 @@
+"""``acomms-sim sweep``: Monte-Carlo and parameter sweeps on Dask, and their plot."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+
+from acomms_sim.cli.app import app
+from acomms_sim.cli.common import fail, is_terminal, user_errors
+
+
+@app.command("sweep")
+def sweep_command(
+    target: Annotated[str, typer.Argument(help="A sweep file, or `plot` to plot a sweep's "
+                                               "results.", metavar="SWEEP|plot")],
+    folder: Annotated[Path | None, typer.Argument(help="With `plot`: the sweep's output "
+                                                       "folder.", metavar="[DIR]")] = None,
+    out: Annotated[Path | None, typer.Option("--out", "-o", help="Output folder [default: "
+                                             "runs/sweep-<name>]; with `plot`: the PNG.")
+                   ] = None,
+    workers: Annotated[int | None, typer.Option(help="Local Dask workers [default: cores].",
+                                                min=1)] = None,
+    scheduler: Annotated[str | None, typer.Option(help="Address of an existing Dask "
+                                                       "scheduler (tcp://host:8786).")] = None,
+    force: Annotated[bool, typer.Option("--force", help="Overwrite a non-empty output "
+                                                        "folder.")] = False,
+    no_runs: Annotated[bool, typer.Option("--no-runs", help="Keep only the results table, "
+                                                            "not each run's outputs.")] = False,
+    x: Annotated[str | None, typer.Option("--x", help="With `plot`: the varied key path on "
+                                                      "the x axis.")] = None,
+    y: Annotated[str | None, typer.Option("--y", help="With `plot`: the metric "
+                                                      "(e.g. comms.pdr).")] = None,
+) -> None:
+    """Run a parameter sweep on Dask (a local cluster, or --scheduler), or plot one.
+
+    `acomms-sim sweep SWEEP [--out DIR] [--workers N] [--scheduler ADDRESS]` writes
+    results.csv and results.parquet, one row per run; `acomms-sim sweep plot DIR -o FILE.png
+    --x KEY --y METRIC` draws a metric against a varied key.
+    """
+    if target == "plot":
+        _plot(folder, out, x, y)
+        return
+    from acomms_sim.runner import OutputExistsError
+    from acomms_sim.sweep import expand, load_sweep, run_sweep
+
+    with user_errors():
+        cfg, _ = load_sweep(target)
+    out_dir = out if out is not None else Path("runs") / f"sweep-{cfg.name}"
+    total = len(expand(cfg))
+    progress: Any = None
+    task: Any = None
+    if is_terminal():
+        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemainingColumn
+
+        progress = Progress("[bold]sweep", BarColumn(), MofNCompleteColumn(),
+                            TimeRemainingColumn(), transient=True)
+        progress.start()
+        task = progress.add_task("runs", total=total)
+
+    def tick(done: int, n: int) -> None:
+        if progress is not None:
+            progress.update(task, completed=done)
+
+    try:
+        with user_errors():
+            path = run_sweep(target, out_dir, workers=workers, scheduler=scheduler,
+                             force=force, keep_runs=not no_runs, on_result=tick)
+    except OutputExistsError as exc:
+        raise fail(f"error: {exc}") from None
+    except OSError as exc:
+        raise fail(f"error: cannot reach the Dask scheduler or write the results: {exc}"
+                   ) from None
+    finally:
+        if progress is not None:
+            progress.stop()
+    import pandas as pd
+
+    table = pd.read_parquet(path)
+    failed = int((table["status"] != "ok").sum())
+    typer.echo(f"{len(table)} runs ({failed} failed) -> {path.parent / 'results.csv'}, {path}")
+
+
+def _plot(folder: Path | None, out: Path | None, x: str | None, y: str | None) -> None:
+    from acomms_sim.sweep import sweep_plot
+
+    if folder is None or out is None or x is None or y is None:
+        raise fail("error: sweep plot needs DIR, -o FILE.png, --x KEY and --y METRIC")
+    if not (folder / "results.parquet").is_file():
+        raise fail(f"error: {folder}: no results.parquet (expected a sweep's output folder)")
+    try:
+        sweep_plot(folder, out, x, y)
+    except KeyError as exc:
+        raise fail(f"error: {exc.args[0]}") from None
+    typer.echo(str(out))

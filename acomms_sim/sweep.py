@@ -1,0 +1,302 @@
+"""Monte-Carlo and parameter sweeps on Dask: many runs of one scenario, one table of results.
+
+Lives here: the sweep file's schema (CONTRACT.md, "Sweep file"), its expansion into runs
+(``grid``: every combination; ``zip``: lists varied together; ``seeds`` runs per point, each with
+a seed derived from ``master_seed``), ``run_one`` (one run, in a worker) and ``run_sweep``
+(a local Dask cluster by default, an existing scheduler with ``scheduler``), which writes
+``results.csv`` and ``results.parquet``: one row per run with a column per varied key path,
+``seed``, ``status`` (``ok`` or ``failed``), ``error``, ``run_dir`` and every metrics.json
+figure flattened with dots. Not here: the models, or plotting (``sweep_plot``).
+
+Seeds: run ``k`` of point ``i`` gets ``SeedSequence([master_seed, i, k])``'s first 31-bit word,
+so adding seeds or points never changes the seeds of the runs already there.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from acomms_sim.scenario.load import (
+    Issue,
+    ScenarioError,
+    _translate,
+    parse_yaml,
+    resolve_source,
+)
+
+
+class SweepConfig(BaseModel):
+    """A sweep file."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    version: Literal[1] = 1
+    name: str = "sweep"
+    base: str = Field(description="a scenario path (relative to the sweep file) or bundled name")
+    master_seed: int = Field(1, ge=0)
+    seeds: int = Field(1, ge=1, le=100_000, description="runs per parameter point")
+    set: dict[str, Any] = Field(default_factory=dict, description="fixed overrides")
+    grid: dict[str, list[Any]] = Field(default_factory=dict, description="every combination")
+    zip: dict[str, list[Any]] = Field(default_factory=dict, description="varied together")
+
+    @model_validator(mode="after")
+    def _shapes(self) -> SweepConfig:
+        for key, values in self.grid.items():
+            if not values:
+                raise ValueError(f"grid.{key} is empty")
+        lengths = {len(v) for v in self.zip.values()}
+        if len(lengths) > 1:
+            raise ValueError(f"zip lists must have equal lengths, got {sorted(lengths)}")
+        both = set(self.grid) & set(self.zip)
+        if both:
+            raise ValueError(f"keys both in grid and zip: {sorted(both)}")
+        return self
+
+    def varied(self) -> list[str]:
+        """The varied key paths, grid first, in file order."""
+        return [*self.grid, *self.zip]
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run of a sweep."""
+
+    index: int
+    point: int
+    point_values: dict[str, Any]
+    seed: int
+    overrides: tuple[str, ...]
+
+
+def derived_seed(master_seed: int, point: int, k: int) -> int:
+    """The seed of run ``k`` of point ``point`` (stable when points or seeds are added)."""
+    return int(np.random.SeedSequence([master_seed, point, k]).generate_state(1)[0] >> 1)
+
+
+def _yaml_value(value: Any) -> str:
+    return json.dumps(value)  # JSON is YAML: typed by the schema when loaded
+
+
+def points(cfg: SweepConfig) -> list[dict[str, Any]]:
+    """Every parameter point: the grid's combinations, each with every zip row."""
+    grid_keys = list(cfg.grid)
+    combos = list(itertools.product(*(cfg.grid[k] for k in grid_keys))) if grid_keys else [()]
+    n_zip = len(next(iter(cfg.zip.values()))) if cfg.zip else 1
+    out = []
+    for combo in combos:
+        for j in range(n_zip):
+            p = dict(zip(grid_keys, combo, strict=True))
+            p.update({k: v[j] for k, v in cfg.zip.items()})
+            out.append(p)
+    return out
+
+
+def expand(cfg: SweepConfig) -> list[RunSpec]:
+    """Every run: points x seeds, with its overrides (fixed ``set`` first, then the point's)."""
+    fixed = tuple(f"{k}={_yaml_value(v)}" for k, v in cfg.set.items())
+    runs: list[RunSpec] = []
+    for i, p in enumerate(points(cfg)):
+        varied = tuple(f"{k}={_yaml_value(v)}" for k, v in p.items())
+        for k in range(cfg.seeds):
+            runs.append(RunSpec(len(runs), i, p, derived_seed(cfg.master_seed, i, k),
+                                fixed + varied))
+    return runs
+
+
+def load_sweep(path: str | Path) -> tuple[SweepConfig, Path]:
+    """Read and validate a sweep file; returns it and the base scenario's file.
+
+    Every run's scenario is validated too, so a bad value in ``grid`` is an error here, before
+    anything runs, located in the sweep file.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise ScenarioError([Issue(str(path), 1, 1, "", "no such sweep file")])
+    data, marks = parse_yaml(p.read_text(encoding="utf-8"), str(p))
+    if not isinstance(data, dict):
+        raise ScenarioError([Issue(str(p), 1, 1, "", "a sweep file is a mapping (expected keys "
+                                   "version, base, seeds, set, grid, zip)")])
+    try:
+        cfg = SweepConfig.model_validate(data)
+    except ValidationError as exc:
+        raise ScenarioError(_translate(exc, data, marks, str(p), {}, model=SweepConfig)
+                            ) from None
+    base = (p.parent / cfg.base) if (p.parent / cfg.base).is_file() else cfg.base
+    source = resolve_source(base)
+    from acomms_sim.scenario.load import load
+
+    issues: list[Issue] = []
+    seen: set[tuple[str, ...]] = set()
+    for spec in expand(cfg):
+        if spec.overrides in seen:
+            continue
+        seen.add(spec.overrides)
+        try:
+            load(source, spec.overrides)
+        except ScenarioError as exc:
+            for i in exc.issues:
+                key = i.path.split(".")
+                section = "grid" if any(i.path.startswith(g) for g in cfg.grid) else (
+                    "zip" if any(i.path.startswith(z) for z in cfg.zip) else "set")
+                owner = next((k for k in (*cfg.grid, *cfg.zip, *cfg.set)
+                              if i.path.startswith(k) or k.startswith(".".join(key))), None)
+                at = marks.key.get((section, owner)) if owner else None
+                line, col = at if at else (1, 1)
+                text = i.message.split(" [from --set ")[0]
+                msg = f"{text} (in the run with {', '.join(spec.overrides)})"
+                issues.append(Issue(str(p), line, col, f"{section}.{owner or i.path}", msg))
+            if len(issues) >= 20:
+                break
+    if issues:
+        raise ScenarioError(issues)
+    return cfg, source
+
+
+def flatten(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """``{"comms": {"pdr": 1}}`` -> ``{"comms.pdr": 1}`` (dicts of causes included)."""
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict):
+            out.update(flatten(v, key + "."))
+        else:
+            out[key] = v
+    return out
+
+
+def run_one(source: str, overrides: tuple[str, ...], seed: int, run_dir: str | None
+            ) -> dict[str, Any]:
+    """One run of a sweep, in a worker: its flattened metrics, or the error that stopped it."""
+    import warnings
+
+    import acomms_sim
+
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            s = acomms_sim.load_scenario(source, list(overrides), seed=seed)
+            res = acomms_sim.run(s, run_dir)
+        m = {k: v for k, v in res.metrics.items() if k not in ("schema", "scenario", "seed")}
+        return {"status": "ok", "error": None, **flatten(m)}
+    except Exception as exc:  # a failed run is a row, not the end of the sweep
+        return {"status": "failed", "error": f"{type(exc).__name__}: {exc}"}
+
+
+def run_sweep(path: str | Path, out: str | Path, *, workers: int | None = None,
+              scheduler: str | None = None, force: bool = False, keep_runs: bool = True,
+              on_result: Callable[[int, int], None] | None = None) -> Path:
+    """Run a sweep file and write ``results.csv`` and ``results.parquet`` into ``out``.
+
+    Parameters
+    ----------
+    path : sweep file
+    out : output folder (refused if not empty, unless ``force``)
+    workers : int, optional
+        Local cluster size (default: the number of cores).
+    scheduler : str, optional
+        Address of an existing Dask scheduler to use instead of a local cluster.
+    keep_runs : bool
+        Write each run's outputs into ``out/runs/NNNNN`` (else in memory only).
+    on_result : callable, optional
+        ``on_result(done, total)`` after each run.
+
+    Returns
+    -------
+    Path
+        ``out / "results.parquet"``.
+    """
+    import os
+
+    import pandas as pd
+    import yaml
+    from dask.distributed import Client, LocalCluster, as_completed
+
+    from acomms_sim.runner import prepare_out
+
+    cfg, source = load_sweep(path)
+    out_dir = Path(out)
+    if out_dir.is_dir() and any(out_dir.iterdir()) and not force:
+        from acomms_sim.runner import OutputExistsError
+
+        raise OutputExistsError(f"{out_dir} is not empty; pass --force to overwrite")
+    prepare_out(out_dir, force=True)
+    (out_dir / "sweep.resolved.yaml").write_text(
+        yaml.safe_dump({**cfg.model_dump(mode="json"), "base_file": str(source)},
+                       sort_keys=False), encoding="utf-8")
+    specs = expand(cfg)
+    run_dirs = [str(out_dir / "runs" / f"{s.index:05d}") if keep_runs else None for s in specs]
+    if scheduler is not None:
+        client = Client(scheduler)
+        cluster = None
+    else:
+        cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
+                               processes=True, dashboard_address=None)
+        client = Client(cluster)
+    rows: dict[int, dict[str, Any]] = {}
+    try:
+        futures = {client.submit(run_one, str(source), s.overrides, s.seed, d, pure=False): s
+                   for s, d in zip(specs, run_dirs, strict=True)}
+        for done, fut in enumerate(as_completed(futures), start=1):
+            spec = futures[fut]
+            rows[spec.index] = {**spec.point_values, "seed": spec.seed, **fut.result(),
+                                "run_dir": run_dirs[spec.index]}
+            if on_result is not None:
+                on_result(done, len(specs))
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    table = pd.DataFrame([rows[i] for i in sorted(rows)])
+    front = [*cfg.varied(), "seed", "status", "error"]
+    table = table[[*front, *[c for c in table.columns if c not in front]]]
+    table.to_csv(out_dir / "results.csv", index=False)
+    table.to_parquet(out_dir / "results.parquet", index=False)
+    return out_dir / "results.parquet"
+
+
+def sweep_plot(folder: str | Path, out: str | Path, x: str, y: str) -> Path:
+    """Mean and spread of metric ``y`` against varied key ``x`` (one line per other varied
+    value), from a sweep's results."""
+    import pandas as pd
+
+    from acomms_sim.analysis.plots import _plt
+
+    table = pd.read_parquet(Path(folder) / "results.parquet")
+    for col in (x, y):
+        if col not in table.columns:
+            raise KeyError(f"{col!r} is not a column of the results (expected one of: "
+                           f"{', '.join(map(str, table.columns))})")
+    ok = table[table["status"] == "ok"]
+    others = [c for c in _varied_columns(table) if c != x]
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    groups: list[tuple[Any, pd.DataFrame]] = (list(ok.groupby(others)) if others
+                                              else [("all", ok)])
+    for label, g in groups:
+        stats = g.groupby(x)[y].agg(["mean", "std", "count"]).reset_index()
+        ax.errorbar(stats[x].astype(str) if stats[x].dtype == object else stats[x],
+                    stats["mean"], yerr=stats["std"].fillna(0.0), marker="o", capsize=3,
+                    label=str(label))
+    ax.set_xlabel(x)
+    ax.set_ylabel(y)
+    ax.grid(alpha=0.3)
+    if others:
+        ax.legend(title=", ".join(others), fontsize=8)
+    ax.set_title(f"{y} against {x} (mean and standard deviation over seeds)")
+    fig.tight_layout()
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+    return Path(out)
+
+
+def _varied_columns(table: Any) -> list[str]:
+    cols = list(table.columns)
+    return cols[: cols.index("seed")] if "seed" in cols else []
