@@ -64,6 +64,17 @@ class SteeredTarget:
         vel = np.array([v * math.sin(math.radians(h)), v * math.cos(math.radians(h)), 0.0])
         return p0 + vel * max(t - t0, 0.0), vel
 
+    def segments(self, duration: float) -> list[dict[str, float]]:
+        """The steering so far as ``target.motion.segments`` items up to ``duration``, so the
+        run can be replayed from its resolved scenario (to floating-point rounding)."""
+        out = []
+        for i, (t0, _, v, h) in enumerate(self._legs):
+            t1 = self._legs[i + 1][0] if i + 1 < len(self._legs) else duration
+            if t1 > t0:
+                out.append({"duration": t1 - t0, "speed": v, "heading_deg": h,
+                            "turn_rate_deg_s": 0.0})
+        return out
+
     def command(self, t: float, speed: float | None = None,
                 heading_deg: float | None = None) -> None:
         """From ``t`` on, move at ``speed`` and ``heading_deg`` (None keeps the current)."""
@@ -107,6 +118,16 @@ class InteractiveSession:
         self.recent: list[RxRecord] = []
         self.closed = False
         self.fig: Any = None
+
+    def steered_scenario(self, s: Scenario) -> Scenario:
+        """``s`` with its target's motion replaced by the steering of this session."""
+        cfg = s.target if s.target is not None else TargetConfig()
+        motion = cfg.motion.model_validate(
+            {"kind": "segments", "segments": self.target.segments(s.duration)})
+        target = cfg.model_copy(update={"motion": motion})
+        note = "Steered interactively (acomms-sim run --interactive); the segments replay it."
+        return s.model_copy(update={"target": target,
+                                    "description": f"{s.description} {note}".strip()})
 
     # -- the runner's hooks ----------------------------------------------------------------
     @property

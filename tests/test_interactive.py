@@ -90,3 +90,25 @@ def test_cli_interactive_without_display_is_a_clear_error(monkeypatch):
     monkeypatch.delenv("DISPLAY", raising=False)
     res = CliRunner().invoke(app, ["run", "paper-fig4", "--interactive", "-o", "/tmp/x-none"])
     assert res.exit_code == 2 and "needs a display" in res.output
+
+
+def test_the_steering_replays_from_the_resolved_scenario(tmp_path):
+    # steer, then run the steered scenario non-interactively: the target follows the same path
+    s = acomms_sim.load_scenario("paper-fig4", ["duration=30"])
+    session = InteractiveSession(s, speedup=400.0, frame_s=0.025)
+    world = build_world(s, **session.build_options)
+    session.attach(world)
+    keys = iter(["up", "right", "right", "down", "left"])
+    while session.step():
+        key = next(keys, None)
+        if key:
+            session.on_key(key)
+    replay = session.steered_scenario(s)
+    assert replay.target.motion.kind == "segments"
+    assert sum(g.duration for g in replay.target.motion.segments) == pytest.approx(30.0)
+    from acomms_sim.scenario.build import target_path
+    from acomms_sim.world import Streams
+
+    path = target_path(replay, Streams(1))
+    for t in (0.0, 7.3, 12.0, 29.9):
+        assert path.state(t)[0] == pytest.approx(session.target.state(t)[0], abs=1e-9)

@@ -130,6 +130,12 @@ def run_command(
         finally:
             progress.close()
     m = results.metrics
+    if session is not None:
+        # the resolved scenario replays what was steered
+        from acomms_sim.scenario import dump_resolved
+
+        (out_dir / "scenario.resolved.yaml").write_text(
+            dump_resolved(session.steered_scenario(results.scenario)), encoding="utf-8")
     if m["interrupted"]:
         typer.echo(f"interrupted at t = {m['runtime']['sim_time_s']:.1f} s; partial outputs "
                    f"in {out_dir}", err=True)
