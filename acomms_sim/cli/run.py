@@ -82,7 +82,7 @@ def run_command(
     scenario: Annotated[str, typer.Argument(help="A scenario file, or a bundled scenario's "
                                                  "name (see `acomms-sim scenarios`).")],
     out: Annotated[Path | None, typer.Option("--out", "-o", help="Output folder "
-                                             "[default: runs/<scenario name>].")] = None,
+                                             "(default: runs/<scenario name>).")] = None,
     seed: Annotated[int | None, typer.Option(help="Override the scenario's seed.")] = None,
     set_: Annotated[list[str] | None, typer.Option(
         "--set", help="Override a key: --set comms.loss.p=0.2 (repeatable; VALUE is YAML).")
@@ -231,7 +231,7 @@ def _num(x: float | None) -> str:
 def plot_command(
     run: Annotated[Path, typer.Argument(help="A run's output folder.")],
     out: Annotated[Path | None, typer.Option("--out", "-o", help="Folder for the PNGs "
-                                             "[default: the run folder].")] = None,
+                                             "(default: the run folder).")] = None,
 ) -> None:
     """Draw a run's figures: trajectories.png, errors.png and comms.png.
 

@@ -17,10 +17,10 @@ def sweep_command(
                                                "results.", metavar="SWEEP|plot")],
     folder: Annotated[Path | None, typer.Argument(help="With `plot`: the sweep's output "
                                                        "folder.", metavar="[DIR]")] = None,
-    out: Annotated[Path | None, typer.Option("--out", "-o", help="Output folder [default: "
-                                             "runs/sweep-<name>]; with `plot`: the PNG.")
+    out: Annotated[Path | None, typer.Option("--out", "-o", help="Output folder (default: "
+                                             "runs/sweep-<name>); with `plot`: the PNG.")
                    ] = None,
-    workers: Annotated[int | None, typer.Option(help="Local Dask workers [default: cores].",
+    workers: Annotated[int | None, typer.Option(help="Local Dask workers (default: cores).",
                                                 min=1)] = None,
     scheduler: Annotated[str | None, typer.Option(help="Address of an existing Dask "
                                                        "scheduler (tcp://host:8786).")] = None,
