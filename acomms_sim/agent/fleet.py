@@ -82,6 +82,23 @@ class FleetSettings:
     duration: float = 400.0
 
 
+def moving_setpoint(ref: NDArray[np.float64], slot: NDArray[np.float64],
+                    vel: NDArray[np.float64], face: NDArray[np.float64], lead: float,
+                    psi: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Write set-points moving with the target into ``ref`` (n, 12) and return it: the
+    slot and the point faced carried ``lead`` s along the target's velocity ``vel`` (world),
+    the yaw facing that point, and ``vel`` fed forward in the body axes of yaw ``psi``."""
+    pos = slot + vel * lead
+    ref[:, :3] = pos
+    ahead = face + vel * lead
+    ref[:, 5] = np.arctan2(ahead[:, 1] - pos[:, 1], ahead[:, 0] - pos[:, 0])
+    c, s = np.cos(psi), np.sin(psi)
+    ref[:, 6] = c * vel[:, 0] + s * vel[:, 1]
+    ref[:, 7] = -s * vel[:, 0] + c * vel[:, 1]
+    ref[:, 8] = vel[:, 2]
+    return ref
+
+
 class Fleet:
     """Every vehicle agent of a run.
 
@@ -116,6 +133,8 @@ class Fleet:
         self.ref = self.x.copy()
         self._slot = self.x[:, :3].copy()
         self._slot_t = 0.0
+        self._vel = np.zeros((n, 3))  # the target's velocity each agent last estimated
+        self._face = np.repeat(tpos[None, :], n, axis=0)  # the point each agent faces
         self._rng_nav = rng("nav")
         self._rng_pinger = rng("pinger")
         self.nav_err = self._rng_nav.normal(0.0, settings.nav_error_m, (n, 3))
@@ -239,19 +258,9 @@ class Fleet:
         self.formation_log.append((t, all(v.agrees_with(views[0], tol) for v in views)))
 
     def _update_refs(self, t: float) -> None:
-        lead = t - self._slot_t
-        pos = self._slot + self._vel * lead
-        self.ref[:, :3] = pos
-        face = self._face + self._vel * lead
-        self.ref[:, 5] = np.arctan2(face[:, 1] - pos[:, 1], face[:, 0] - pos[:, 0])
-        # the set-point moves with the target: feed its velocity forward in body axes, and
-        # the thrust that holds that velocity against drag, L^+ (D_l + D_q |v|) v
-        psi = self.x[:, 5]
-        c, s = np.cos(psi), np.sin(psi)
-        v = self.ref[:, 6:9]
-        v[:, 0] = c * self._vel[:, 0] + s * self._vel[:, 1]
-        v[:, 1] = -s * self._vel[:, 0] + c * self._vel[:, 1]
-        v[:, 2] = self._vel[:, 2]
+        moving_setpoint(self.ref, self._slot, self._vel, self._face, t - self._slot_t,
+                        self.x[:, 5])
+        # and the thrust that holds the set-point's velocity against drag
         self._ff_thrust = feedforward_thrust(self.ref, self.params, self._force_map)
 
     def _predict_closed_loop(self, t: float) -> None:
@@ -262,16 +271,8 @@ class Fleet:
         for a in self.ids:
             bank = self.banks[a]
             x = bank.X[:, :, 0]
-            pos = self._plan_slot[a] + self._plan_vel[a] * lead
-            face = self._plan_face[a] + self._plan_vel[a] * lead
-            ref = np.zeros_like(x)
-            ref[:, :3] = pos
-            ref[:, 5] = np.arctan2(face[:, 1] - pos[:, 1], face[:, 0] - pos[:, 0])
-            c, s = np.cos(x[:, 5]), np.sin(x[:, 5])
-            vel = self._plan_vel[a]
-            ref[:, 6] = c * vel[:, 0] + s * vel[:, 1]
-            ref[:, 7] = -s * vel[:, 0] + c * vel[:, 1]
-            ref[:, 8] = vel[:, 2]
+            ref = moving_setpoint(np.zeros_like(x), self._plan_slot[a], self._plan_vel[a],
+                                  self._plan_face[a], lead, x[:, 5])
             xs.append(x)
             refs.append(ref)
         x_next, F = closed_loop_step(np.concatenate(xs), np.concatenate(refs), self.params,
@@ -306,8 +307,6 @@ class Fleet:
         s = self.s
         dt = 1.0 / s.control_rate_hz
         n = len(self.ids)
-        self._vel = np.zeros((n, 3))
-        self._face = np.repeat(self.target.state(0.0)[0][None, :], n, axis=0)
         a_nav = math.exp(-dt / s.nav_correlation_s)
         b_nav = s.nav_error_m * math.sqrt(1.0 - a_nav * a_nav)
         periods = {"formation": 1.0 / s.formation_rate_hz, "ping": 1.0 / s.pinger_rate_hz,
