@@ -13,6 +13,9 @@ app = typer.Typer(
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
+    # markdown: a docstring's paragraphs are rewrapped to the terminal's width (the default
+    # "rich" mode keeps each source line break, which wraps badly in a narrow terminal)
+    rich_markup_mode="markdown",
 )
 
 

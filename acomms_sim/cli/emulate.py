@@ -10,8 +10,15 @@ from typing import Annotated, Any
 import typer
 
 from acomms_sim.cli.app import app
-from acomms_sim.cli.common import fail, is_terminal, user_errors
-from acomms_sim.cli.run import _print_warnings, _Progress, _StopFlag, finish
+from acomms_sim.cli.common import (
+    Progress,
+    StopFlag,
+    fail,
+    is_terminal,
+    print_warnings,
+    user_errors,
+)
+from acomms_sim.cli.run import finish
 
 
 @app.command("emulate")
@@ -65,7 +72,7 @@ def emulate_command(
 
     with user_errors():
         loaded = load(scenario, set_ or [], seed=seed, duration=duration)
-    _print_warnings(loaded.warnings)
+    print_warnings(loaded.warnings)
     s = loaded.scenario
     ids = s.agents.ids()
     waits = (ids if wait_for == "all" else [n.strip() for n in wait_for.split(",") if n.strip()]
@@ -73,7 +80,7 @@ def emulate_command(
     from acomms_sim.scenario.schema import default_out_dir  # never outside runs/
 
     out_dir = out if out is not None else default_out_dir(f"{s.name}-emulate")
-    progress = _Progress(s.duration, enabled=not quiet and is_terminal())
+    progress = Progress(s.duration, enabled=not quiet and is_terminal())
 
     def ready(emu: Any) -> None:
         if quiet:
@@ -91,7 +98,7 @@ def emulate_command(
     def warn(text: str) -> None:
         typer.echo(f"warning: {text}", err=True)
 
-    with _StopFlag() as stop, user_errors(), warnings.catch_warnings():
+    with StopFlag() as stop, user_errors(), warnings.catch_warnings():
         warnings.simplefilter("ignore")
         try:
             results = emulate(s, out_dir, speedup=speedup, port_base=port_base,

@@ -3,82 +3,22 @@
 from __future__ import annotations
 
 import re
-import signal
-import time
 import warnings
 from pathlib import Path
-from types import FrameType
 from typing import Annotated, Any
 
 import typer
 
 from acomms_sim.cli.app import app
-from acomms_sim.cli.common import EXIT_INTERRUPTED, fail, is_terminal, user_errors
-
-
-class _StopFlag:
-    """Set by SIGINT/SIGTERM: inside the event loop the run stops at once (``RunInterrupted``),
-    elsewhere (building the world) at the first chunk; either way it flushes what it has."""
-
-    def __init__(self) -> None:
-        self.set = False
-        self._old: dict[int, Any] = {}
-
-    def __enter__(self) -> _StopFlag:
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            self._old[sig] = signal.signal(sig, self._handle)
-        return self
-
-    def _handle(self, signum: int, frame: FrameType | None) -> None:
-        from acomms_sim.world import interrupt_if_stepping
-
-        self.set = True
-        interrupt_if_stepping()
-
-    def __exit__(self, *exc: object) -> None:
-        for sig, old in self._old.items():
-            signal.signal(sig, old)
-
-
-class _Progress:
-    """A rich progress bar that appears only once a run has taken more than a second."""
-
-    def __init__(self, total: float, enabled: bool) -> None:
-        self.total = total
-        self.enabled = enabled
-        self.t0 = time.monotonic()
-        self.bar: Any = None
-        self.task: Any = None
-
-    def __call__(self, t: float) -> None:
-        if not self.enabled:
-            return
-        if self.bar is None:
-            if time.monotonic() - self.t0 < 1.0:
-                return
-            from rich.progress import (
-                BarColumn,
-                Progress,
-                TextColumn,
-                TimeElapsedColumn,
-                TimeRemainingColumn,
-            )
-
-            self.bar = Progress(TextColumn("[bold]simulating"), BarColumn(),
-                                TextColumn("{task.completed:.0f}/{task.total:.0f} s"),
-                                TimeElapsedColumn(), TimeRemainingColumn(), transient=True)
-            self.bar.start()
-            self.task = self.bar.add_task("run", total=self.total)
-        self.bar.update(self.task, completed=t)
-
-    def close(self) -> None:
-        if self.bar is not None:
-            self.bar.stop()
-
-
-def _print_warnings(issues: list[Any]) -> None:
-    for w in issues:
-        typer.echo(f"warning: {w}", err=True)
+from acomms_sim.cli.common import (
+    EXIT_INTERRUPTED,
+    Progress,
+    StopFlag,
+    fail,
+    is_terminal,
+    print_warnings,
+    user_errors,
+)
 
 
 @app.command("run")
@@ -121,14 +61,14 @@ def run_command(
 
     with user_errors():
         loaded = load(scenario, set_ or [], seed=seed, duration=duration)
-    _print_warnings(loaded.warnings)
+    print_warnings(loaded.warnings)
     s = loaded.scenario
     out_dir = out if out is not None else default_out_dir(s.name)
     session = None
     if interactive:
         session = _interactive_session(s, speedup)
-    progress = _Progress(s.duration, enabled=not quiet and is_terminal() and not interactive)
-    with _StopFlag() as stop, user_errors(), warnings.catch_warnings():
+    progress = Progress(s.duration, enabled=not quiet and is_terminal() and not interactive)
+    with StopFlag() as stop, user_errors(), warnings.catch_warnings():
         warnings.simplefilter("ignore")
         try:
             results = run(s, out_dir, force=force, on_progress=progress,
@@ -312,7 +252,7 @@ def validate_command(
             for line in exc.format().splitlines():
                 typer.echo(line, err=True)
             continue
-        _print_warnings(loaded.warnings)
+        print_warnings(loaded.warnings)
         try:
             check_work(loaded.scenario, Path.cwd())
         except WorkTooLargeError as exc:

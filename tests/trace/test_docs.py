@@ -4,14 +4,16 @@ docs say they print, so the docs cannot rot.
 docs/inspecting-traces.md is a tutorial on the bundled run ``lossy-tracking``: its ``acomms-sim
 run`` commands run once per module (in a temporary folder), then every other command of the
 ```console blocks runs there through typer's CliRunner. The output shown under a command must
-be what the command prints: exactly for JSON lines, line by line (trailing blanks ignored) for
-the rest. A line ``...`` in the docs stands for any number of lines, and a run's ``runtime:``
-line (wall time) is not compared. docs/trace-format.md uses the hand-made trace of
-tests/trace/data.
+be what the command prints: record by record for JSON lines (floats to 1e-9), line by line
+(trailing blanks ignored) for the rest. A line ``...`` in the docs stands for any number of
+lines, and a run's ``runtime:`` line (wall time) is not compared. docs/trace-format.md uses
+the hand-made trace of tests/trace/data.
 """
 
 from __future__ import annotations
 
+import json
+import math
 import re
 import shlex
 import shutil
@@ -56,6 +58,33 @@ def matches(expected: list[str], actual: list[str]) -> bool:
     if expected[0] == "...":
         return any(matches(expected[1:], actual[i:]) for i in range(len(actual) + 1))
     return bool(actual) and actual[0] == expected[0] and matches(expected[1:], actual[1:])
+
+
+def same_records(got: list[str], want: list[str]) -> bool:
+    """Whether two lists of JSON lines hold the same records: the same keys and values, floats
+    equal to 1e-9 relative (the last digits of a simulated position depend on the machine's
+    libm and on scipy's Riccati solver, so the docs cannot pin them)."""
+    if len(got) != len(want):
+        return False
+    for g, w in zip(got, want, strict=True):
+        a, b = json.loads(g), json.loads(w)
+        if list(a) != list(b):
+            return False
+        for key, x in a.items():
+            y = b[key]
+            if isinstance(x, float) or isinstance(y, float):
+                if x is None or y is None or not math.isclose(x, y, rel_tol=1e-9, abs_tol=1e-12):
+                    return False
+            elif x != y:
+                return False
+    return True
+
+
+def test_same_records() -> None:
+    assert same_records(['{"t": 1.0, "ev": "tx"}'], ['{"t": 1.0000000000000002, "ev": "tx"}'])
+    assert not same_records(['{"t": 1.0, "ev": "tx"}'], ['{"t": 1.001, "ev": "tx"}'])
+    assert not same_records(['{"t": 1.0, "ev": "tx"}'], ['{"t": 1.0, "ev": "rx"}'])
+    assert not same_records(['{"t": 1.0}'], ['{"t": null}'])
 
 
 def test_matches() -> None:
@@ -110,7 +139,8 @@ def test_doc_commands(doc: str, cli, workdir: tuple[Path, dict[str, str]],
             assert res.exit_code == 0, f"{command}\n{res.output}"
             output = res.output
             if "--format" in argv and argv[argv.index("--format") + 1] == "jsonl":
-                assert res.stdout.splitlines() == expected, command
+                assert same_records(res.stdout.splitlines(), expected), command
+                continue
         for name in re.findall(r"-o (\S+\.png)", command):
             assert Path(name).stat().st_size > 10_000, name
         if expected:

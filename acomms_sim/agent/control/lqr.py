@@ -215,6 +215,13 @@ def design_lqr(params: VehicleParams, weights: LQRWeights | None = None) -> LQRG
     k = np.linalg.solve(r, b.T @ p)
     poles = np.linalg.eigvals(a - b @ k).astype(complex)
     poles = poles[np.lexsort((poles.imag, poles.real))]
+    # The solver may return the Riccati solution that is not stabilising (scipy >= 1.17 does
+    # where a state has no cost: its pole stays at the origin) rather than raise; a pole whose
+    # time constant exceeds 10^6 s is no autopilot either.
+    if not np.all(np.isfinite(poles)) or poles.real.max() >= -_SLOWEST_POLE:
+        raise ValueError("no stabilising LQR solution for these weights: a closed-loop pole "
+                         f"at {poles.real.max():.3g} 1/s (every pole needs a real part below "
+                         f"-{_SLOWEST_POLE:g} 1/s; weight every state in q_diag)")
     trim_map = -np.linalg.pinv(params.allocation) @ params.restoring_map
     split = np.zeros((15, 2 * params.n_thrusters))
     split[:3, :params.n_thrusters] = trim_map.T
@@ -226,6 +233,10 @@ def design_lqr(params: VehicleParams, weights: LQRWeights | None = None) -> LQRG
     curve = params.thruster_curve
     return LQRGains(K=k, A=a, B=b, poles=poles, weights=w, params=params, trim_map=trim_map,
                     split_map=split, thrust_limits_N=(curve.max_forward_N, curve.max_reverse_N))
+
+
+_SLOWEST_POLE = 1e-6
+"""1/s: the closed loop's poles must have real parts below minus this."""
 
 
 def wrap_angle(angle: ArrayLike) -> NDArray[np.float64]:
