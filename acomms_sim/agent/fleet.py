@@ -39,16 +39,15 @@ import simpy
 from filterpy.kalman import KalmanFilter
 from numpy.typing import NDArray
 
-from acomms_sim.agent.control.lqr import LQRGains, lqr_thrust
-from acomms_sim.agent.dynamics.integrators import advance
-from acomms_sim.agent.dynamics.params import VehicleParams
-from acomms_sim.agent.dynamics.thrusters import delivered_thrust
-from acomms_sim.agent.estimation.bank import EstimatorBank
-from acomms_sim.agent.estimation.closed_loop import (
-    closed_loop_step,
+from acomms_sim.agent.control.autopilot import (
+    autopilot_step,
     feedforward_thrust,
     force_to_thrust,
 )
+from acomms_sim.agent.control.lqr import LQRGains
+from acomms_sim.agent.dynamics.params import VehicleParams
+from acomms_sim.agent.estimation.bank import EstimatorBank
+from acomms_sim.agent.estimation.closed_loop import closed_loop_step
 from acomms_sim.agent.estimation.motion import constant_velocity_FQ
 from acomms_sim.agent.formation.base import Assignment
 from acomms_sim.link.packet import Packet, PositionMessage
@@ -352,12 +351,10 @@ class Fleet:
                 due["record"] += 1
             nav_state = self.x.copy()
             nav_state[:, :3] += self.nav_err
-            # LQR feedback plus the thrust that holds the reference's speed against drag
-            # (without it the set-point moving with the target leaves a steady lag)
-            command = lqr_thrust(nav_state, self.ref, self.gains) + self._ff_thrust
-            thrust = delivered_thrust(command, self.params.thruster_curve,
-                                      self.params.deadband_compensation)
-            x_next = advance(nav_state, thrust, dt, s.substeps, self.params)
+            # the autopilot (LQR plus the drag feed-forward of the moving set-point) acts on
+            # the navigated state; the plant integrates the thrust it delivers
+            x_next, _ = autopilot_step(nav_state, self.ref, self.gains, self.params, dt,
+                                       s.substeps, feedforward=self._ff_thrust)
             x_next[:, :3] -= self.nav_err  # the controller saw the navigated state
             self.x = x_next
             if k % 1000 == 0:  # the navigation noise, drawn a thousand steps at a time

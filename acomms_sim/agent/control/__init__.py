@@ -2,10 +2,13 @@
 
 - ``lqr``: the design model, ``LQRWeights``, ``design_lqr``, the control law ``lqr_thrust``
   with its trim feed-forward, set-point helpers;
-- ``autopilot``: ``autopilot_step`` (one control period: law, thruster curve, dynamics) and
-  ``simulate`` (repeat it for a fixed reference).
+- ``autopilot``: the one autopilot law, ``autopilot_thrust`` (LQR plus the drag feed-forward
+  ``feedforward_thrust``, through the thruster curve) and ``autopilot_step`` (one control
+  period: that law, held while the dynamics integrate), and ``simulate`` (repeat it for a
+  fixed reference).
 
-No SimPy: the agent processes call ``autopilot_step`` at ``control.rate_hz``.
+No SimPy: the plant calls ``autopilot_step`` at ``control.rate_hz``, and the closed-loop
+estimator calls it to predict the other vehicles.
 """
 
 from __future__ import annotations
@@ -14,6 +17,9 @@ from acomms_sim.agent.control.autopilot import (
     DEFAULT_RATE_HZ,
     SimulationResult,
     autopilot_step,
+    autopilot_thrust,
+    feedforward_thrust,
+    force_to_thrust,
     simulate,
 )
 from acomms_sim.agent.control.lqr import (
@@ -39,7 +45,10 @@ __all__ = [
     "LQRWeights",
     "SimulationResult",
     "autopilot_step",
+    "autopilot_thrust",
     "design_lqr",
+    "feedforward_thrust",
+    "force_to_thrust",
     "heading_deg_to_yaw",
     "linearise",
     "lqr_thrust",

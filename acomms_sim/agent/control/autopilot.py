@@ -1,11 +1,20 @@
 """The autopilot loop: control law, thruster curve and dynamics over control periods.
 
-What lives here: ``autopilot_step``, which advances every agent by one control period
-(compute the LQR thrust, pass it through the T200 curve, hold it while integrating), and
-``simulate``, which repeats it from an initial state for a fixed reference, as the step
-response and the tests use. No SimPy: the agent processes call ``autopilot_step`` at
-``control.rate_hz``.
+What lives here: the one autopilot law every part of the package runs, ``autopilot_thrust``
+(LQR feedback with its trim, plus the drag feed-forward of the reference's velocity, through
+the T200 curve) and ``autopilot_step``, which holds that thrust over one control period while
+the dynamics integrate it; the feed-forward itself (``feedforward_thrust``, with its map
+``force_to_thrust``); and ``simulate``, which repeats the step from an initial state, as the
+step response and the tests use. The plant of the agents (``agent/fleet.py``), the closed-loop
+estimator (``agent/estimation/closed_loop.py``) and ``simulate`` all call ``autopilot_step``,
+so the vehicle an agent predicts is the vehicle that runs. No SimPy.
 What does not: the gains (``lqr.py``), the model (``acomms_sim.agent.dynamics``).
+
+The feed-forward. A set-point that moves (the agents' slots move with the target) carries a
+body velocity ``v_ref`` (columns 6-8 of the reference); the thrust that holds it against drag,
+``L^+ (D_l + D_q |v_ref|) v_ref``, is added to the LQR command, since without it the moving
+set-point leaves a steady lag (``docs/agents.md``). For a reference at rest it is zero, so a
+fixed set-point sees the plain LQR law.
 """
 
 from __future__ import annotations
@@ -21,30 +30,114 @@ from acomms_sim.agent.dynamics.integrators import advance
 from acomms_sim.agent.dynamics.params import VehicleParams
 from acomms_sim.agent.dynamics.thrusters import delivered_thrust
 
-__all__ = ["DEFAULT_RATE_HZ", "SimulationResult", "autopilot_step", "simulate"]
+__all__ = ["DEFAULT_RATE_HZ", "SimulationResult", "autopilot_step", "autopilot_thrust",
+           "feedforward_thrust", "force_to_thrust", "simulate"]
 
 DEFAULT_RATE_HZ = 20.0
 """Default control rate, Hz (``control.rate_hz``)."""
 
 
+def force_to_thrust(params: VehicleParams) -> NDArray[np.float64]:
+    """The map from a body force to the thrusts that make it: the rows of ``(L^+)'`` for
+    (X, Y, Z), shape (3, 8), so that ``tau[:3] @ force_to_thrust(params)`` is the
+    minimum-norm thrust (L^+ the pseudo-inverse of the allocation matrix)."""
+    return np.asarray(np.linalg.pinv(params.allocation).T[:3], dtype=np.float64)
+
+
+def _force_map(params: VehicleParams) -> NDArray[np.float64]:
+    cached = params.__dict__.get("_force_to_thrust")
+    if cached is None:
+        cached = force_to_thrust(params)
+        cached.setflags(write=False)
+        # VehicleParams is frozen; the map is a pure function of it, so caching it is safe.
+        object.__setattr__(params, "_force_to_thrust", cached)
+    return cached
+
+
+def feedforward_thrust(ref: ArrayLike, params: VehicleParams,
+                       force_map: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+    """Thrust holding the reference's body velocities against drag.
+
+    ``L^+ (D_l + D_q |v|) v`` with ``v`` the reference's columns 6-8 (u, v, w).
+
+    Parameters
+    ----------
+    ref : array_like, shape (12,) or (n, 12)
+        Reference state(s).
+    params : VehicleParams
+    force_map : ndarray, shape (3, 8), optional
+        ``force_to_thrust(params)``; None: computed once per ``params`` and kept.
+
+    Returns
+    -------
+    ndarray, shape (8,) or (n, 8)
+        N; zero for a reference at rest.
+    """
+    fmap = _force_map(params) if force_map is None else force_map
+    v = np.asarray(ref, dtype=float)[..., 6:9]
+    tau = (params.damping_linear[:3] + params.damping_quadratic[:3] * np.abs(v)) * v
+    return np.asarray(tau @ fmap, dtype=np.float64)
+
+
+def autopilot_thrust(x: ArrayLike, x_ref: ArrayLike, gains: LQRGains,
+                     params: VehicleParams | None = None,
+                     feedforward: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+    """What the autopilot's thrusters deliver: the T200 curve of LQR plus feed-forward.
+
+    ``delivered_thrust(lqr_thrust(x, x_ref) + feedforward_thrust(x_ref))`` (paper eqs. 16-17
+    with the trim of ``lqr.py``; the drag feed-forward of the module docstring).
+
+    Parameters
+    ----------
+    x : array_like, shape (12,) or (n, 12)
+        State(s) the autopilot acts on (an agent's navigated state).
+    x_ref : array_like, shape (12,) or (n, 12)
+        Set-point(s), broadcast against ``x``.
+    gains : LQRGains
+    params : VehicleParams, optional
+        Defaults to ``gains.params``.
+    feedforward : ndarray, shape (8,) or (n, 8), optional
+        ``feedforward_thrust(x_ref, params)`` if the caller has it already; None: computed.
+
+    Returns
+    -------
+    ndarray, shape (8,) or (n, 8)
+        Delivered thrust, N.
+    """
+    p = gains.params if params is None else params
+    ff = feedforward_thrust(x_ref, p) if feedforward is None else feedforward
+    command = lqr_thrust(x, x_ref, gains) + ff
+    return delivered_thrust(command, p.thruster_curve, p.deadband_compensation)
+
+
 def autopilot_step(x: ArrayLike, x_ref: ArrayLike, gains: LQRGains, params: VehicleParams,
-                   dt: float = 1.0 / DEFAULT_RATE_HZ, substeps: int | None = None,
+                   dt: float = 1.0 / DEFAULT_RATE_HZ, substeps: int | None = None, *,
+                   method: str = "rk4", feedforward: NDArray[np.float64] | None = None,
                    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Advance every agent by one control period under the LQR autopilot.
+    """Advance every agent by one control period under the autopilot.
+
+    The thrust of ``autopilot_thrust`` is computed once and held (zero-order hold) while
+    ``integrators.advance`` integrates the dynamics over ``dt``.
 
     Parameters
     ----------
     x : array_like, shape (12,) or (n, 12)
         States at the start of the period.
     x_ref : array_like, shape (12,) or (n, 12)
-        Set-points (``lqr.setpoint``), broadcast against ``x``.
+        Set-points (``lqr.setpoint``, or moving ones with body velocities in columns 6-8),
+        broadcast against ``x``.
     gains : LQRGains
     params : VehicleParams
     dt : float
         Control period, s.
     substeps : int or None
-        RK4 steps per period; None chooses them from the state
+        Integration steps per period; None chooses them from the state
         (``acomms_sim.agent.dynamics.integrators.auto_substeps``).
+    method : {"rk4", "euler"}
+        The integration (``integrators.advance``): the plant's RK4, or the explicit Euler
+        step the closed-loop estimator may use (``estimation.predict_method``).
+    feedforward : ndarray, shape (8,) or (n, 8), optional
+        The drag feed-forward, if already computed (see ``autopilot_thrust``).
 
     Returns
     -------
@@ -53,9 +146,8 @@ def autopilot_step(x: ArrayLike, x_ref: ArrayLike, gains: LQRGains, params: Vehi
     thrust : ndarray, shape (8,) or (n, 8)
         Thrust each thruster delivered during the period, N.
     """
-    thrust = delivered_thrust(lqr_thrust(x, x_ref, gains), params.thruster_curve,
-                              params.deadband_compensation)
-    return advance(x, thrust, dt, substeps, params), thrust
+    thrust = autopilot_thrust(x, x_ref, gains, params, feedforward)
+    return advance(x, thrust, dt, substeps, params, method), thrust
 
 
 @dataclass(frozen=True, eq=False)

@@ -3,7 +3,7 @@
 Lives here: ``closed_loop_step``, the EKF's process model ``f`` for ``estimation.motion_model:
 closed_loop`` and its Jacobian, and the measurement model of a delayed position for the 12-state
 vehicle. Not here: the bank that holds the filters (``bank.py``), the constant-velocity model
-(``motion.py``).
+(``motion.py``), the autopilot law itself (``control/autopilot.py``, which the plant runs too).
 
 The idea is the paper's reference [2] (Sotzing & Lane): while another agent is silent, predict
 what it is doing by running *its* mission logic. Here each agent knows the others' vehicle and
@@ -19,25 +19,19 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from acomms_sim.agent.control.lqr import LQRGains, lqr_thrust
-from acomms_sim.agent.dynamics.integrators import advance
+from acomms_sim.agent.control.autopilot import (
+    autopilot_step,
+    feedforward_thrust,
+    force_to_thrust,
+)
+from acomms_sim.agent.control.lqr import LQRGains
 from acomms_sim.agent.dynamics.params import VehicleParams
-from acomms_sim.agent.dynamics.thrusters import delivered_thrust
 
-
-def force_to_thrust(params: VehicleParams) -> NDArray[np.float64]:
-    """The rows of ``(L^+)'`` that map a body force (X, Y, Z) to thrusts: (3, 8)."""
-    return np.asarray(np.linalg.pinv(params.allocation).T[:3], dtype=np.float64)
-
-
-def feedforward_thrust(ref: NDArray[np.float64], params: VehicleParams,
-                       force_map: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Thrust (n, 8) holding the reference's body velocities (columns 6-8) against drag:
-    ``L^+ (D_l + D_q |v|) v``, the feed-forward the agents' autopilots add (``force_map`` from
-    ``force_to_thrust``, computed once per vehicle)."""
-    v = ref[:, 6:9]
-    tau = (params.damping_linear[:3] + params.damping_quadratic[:3] * np.abs(v)) * v
-    return tau @ force_map
+# ``feedforward_thrust`` and ``force_to_thrust`` live in ``control.autopilot``; they are
+# re-exported here because this was their home before.
+__all__ = ["STATE_BOUNDS", "closed_loop_f", "closed_loop_step", "constrain",
+           "delayed_position_H12", "delayed_position_h12", "feedforward_thrust",
+           "force_to_thrust"]
 
 
 STATE_BOUNDS = np.array([np.inf] * 3 + [0.8, 0.8, np.inf] + [3.0] * 3 + [2.0] * 3)
@@ -56,12 +50,12 @@ def closed_loop_f(x: NDArray[np.float64], ref: NDArray[np.float64], params: Vehi
                   gains: LQRGains, dt: float, force_map: NDArray[np.float64],
                   method: str = "euler") -> NDArray[np.float64]:
     """One step of ``dt`` of vehicles ``x`` (n, 12) under the autopilot toward ``ref``: the
-    autopilot's thrust computed once and held over the step, integrated with ``method``
-    (``"euler"`` or ``"rk4"``, see ``integrators.advance``)."""
+    plant's own law (``control.autopilot.autopilot_step``: thrust computed once and held
+    over the step), integrated with ``method`` (``"euler"`` or ``"rk4"``, see
+    ``integrators.advance``)."""
     x = constrain(x.copy())
-    command = lqr_thrust(x, ref, gains) + feedforward_thrust(ref, params, force_map)
-    thrust = delivered_thrust(command, params.thruster_curve, params.deadband_compensation)
-    return advance(x, thrust, dt, None, params, method)
+    return autopilot_step(x, ref, gains, params, dt, None, method=method,
+                          feedforward=feedforward_thrust(ref, params, force_map))[0]
 
 
 def closed_loop_step(x: NDArray[np.float64], ref: NDArray[np.float64], params: VehicleParams,
