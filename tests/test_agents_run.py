@@ -108,7 +108,8 @@ def test_closed_loop_model_predicts_a_silent_agent_far_better():
 def test_a_strategy_sees_only_what_its_agent_knows(monkeypatch):
     # wrap the strategy: every call's positions must be the caller's navigated position and its
     # EKF estimates of the others, and the target its own track, never the true states
-    from acomms_sim.agent import fleet as fleet_mod
+    import dataclasses
+
     from acomms_sim.agent.formation import paper_score
     from acomms_sim.scenario.build import build_world
 
@@ -124,13 +125,14 @@ def test_a_strategy_sees_only_what_its_agent_knows(monkeypatch):
         assert np.allclose(pos[k], f.nav_position(me))
         for j, other in enumerate(f.ids):
             if other != me:
-                assert np.allclose(pos[j], f.banks[me].estimate(other)[0])
+                assert np.allclose(pos[j], f.behaviours[k].bank.estimate(other)[0])
         truth = np.array([f.position_of(a) for a in f.ids])
         tgt_truth = f.target.state(world.env.now)[0]
         checked.append((np.abs(pos - truth).max(), np.abs(np.asarray(target) - tgt_truth).max()))
         return paper_score(positions, target, radius, **kw)
 
-    monkeypatch.setattr(f, "s", fleet_mod.FleetSettings(**{**f.s.__dict__, "strategy": spy}))
+    for agent in f.behaviours:
+        monkeypatch.setattr(agent, "s", dataclasses.replace(agent.s, strategy=spy))
     world.run()
     assert len(checked) == 3 * 11  # three agents, formation at 0, 1, ..., 10 s
     # after the first update the inputs differ from the truth (navigation and pinger noise)

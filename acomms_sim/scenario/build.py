@@ -15,6 +15,8 @@ from typing import Any
 
 import numpy as np
 
+from acomms_sim.agent.behaviour.base import Behaviour
+from acomms_sim.agent.behaviour.paper import PaperAgent, PaperSettings
 from acomms_sim.agent.control.lqr import design_lqr
 from acomms_sim.agent.fleet import Fleet, FleetSettings
 from acomms_sim.agent.formation import STRATEGIES
@@ -34,7 +36,14 @@ from acomms_sim.link.mac.slotted_aloha import SlottedAloha, default_slot_s
 from acomms_sim.link.mac.tdma import Tdma
 from acomms_sim.link.modem import Modem
 from acomms_sim.link.modems import FrameErrors
-from acomms_sim.link.packet import CompactEncoding, Encoding, Float64Encoding, PositionMessage
+from acomms_sim.link.packet import (
+    CompactEncoding,
+    Encoding,
+    Float64Encoding,
+    Packet,
+    PositionMessage,
+    frame_payload,
+)
 from acomms_sim.link.propagation.noise import wenz_noise_psd_db
 from acomms_sim.link.propagation.thorp import thorp_path_loss_db
 from acomms_sim.link.traffic import Broadcaster, periodic_times, poisson_times
@@ -235,30 +244,43 @@ def vehicle_ids(s: Scenario) -> list[str]:
     return [i for i in s.agents.ids() if kinds[i] != "static"]
 
 
-def build_fleet(s: Scenario, world: World, ids: list[str],
-                positions: dict[str, tuple[float, float, float]],
-                target: TargetPath | None = None) -> Fleet:
-    """The vehicle agents' processes."""
+def paper_settings(s: Scenario) -> PaperSettings:
+    """The paper agent's options from the scenario's formation, estimation and sensing."""
     # estimation.predict_step_s against the control rate is checked with the scenario (schema.py)
     params = s.vehicle.to_params()
-    gains = design_lqr(params, s.control.to_weights())
     f, e, n = s.formation, s.estimation, s.sensing
-    options: dict[str, Any] = {"candidates": f.candidates, "spacing_weight": f.spacing_weight}
-    settings = FleetSettings(
-        radius=f.radius, agreement_tolerance_deg=f.agreement_tolerance_deg,
+    return PaperSettings(
+        params=params, gains=design_lqr(params, s.control.to_weights()),
         strategy=STRATEGIES.get(f.strategy) or _named("strategy", f.strategy),
-        strategy_options=options,
-        control_rate_hz=s.control.rate_hz, substeps=s.control.substeps,
-        formation_rate_hz=f.rate_hz,
-        pinger_rate_hz=n.pinger_rate_hz, pinger_noise_m=n.pinger_noise_m,
-        nav_error_m=n.nav_error_m, nav_correlation_s=n.nav_correlation_s,
+        strategy_options={"candidates": f.candidates, "spacing_weight": f.spacing_weight},
+        radius=f.radius, formation_rate_hz=f.rate_hz,
+        pinger_noise_m=n.pinger_noise_m, nav_error_m=n.nav_error_m,
         estimation_dt=e.predict_step_s, predict_method=e.predict_method,
         motion_model=e.motion_model, process_noise=e.process_noise,
         closed_loop_noise=e.closed_loop_noise,
         # the sender's navigation error, the payload noise and the 1 cm quantisation
         measurement_var=n.nav_error_m**2 + s.comms.payload_noise_var + 1e-4 / 12,
-        target_process_noise=e.target_process_noise, output_rate_hz=s.output.state_rate,
-        duration=s.duration)
+        target_process_noise=e.target_process_noise)
+
+
+def build_behaviours(s: Scenario, ids: list[str], paper: PaperSettings) -> list[Behaviour]:
+    """One behaviour per vehicle agent, in agent order."""
+    cache: dict[float, Any] = {}  # the paper agents' trackers share their (F, Q) by interval
+    return [PaperAgent(paper, cache) for _ in ids]
+
+
+def build_fleet(s: Scenario, world: World, ids: list[str],
+                positions: dict[str, tuple[float, float, float]],
+                target: TargetPath | None = None) -> Fleet:
+    """The vehicle agents: the world-side components and each agent's behaviour."""
+    paper = paper_settings(s)
+    n = s.sensing
+    settings = FleetSettings(
+        control_rate_hz=s.control.rate_hz, substeps=s.control.substeps,
+        pinger_rate_hz=n.pinger_rate_hz, pinger_noise_m=n.pinger_noise_m,
+        nav_error_m=n.nav_error_m, nav_correlation_s=n.nav_correlation_s,
+        output_rate_hz=s.output.state_rate,
+        agreement_tolerance_deg=s.formation.agreement_tolerance_deg, duration=s.duration)
     starts = np.array([positions[i] for i in ids], dtype=float)
     path = target if target is not None else target_path(s, world.streams)
     headings = {a.id: a.heading_deg for a in s.agents.list or []
@@ -266,8 +288,32 @@ def build_fleet(s: Scenario, world: World, ids: list[str],
     yaw0 = np.array([np.angle(np.exp(1j * np.radians(90.0 - headings[i])))
                      if i in headings else np.nan
                      for i in ids])  # compass heading to the math yaw from +x, in (-pi, pi]
-    return Fleet(world.env, ids, starts, path, params, gains, settings, world.streams.get,
+    return Fleet(world.env, ids, starts, path, paper.params, paper.gains, settings,
+                 world.streams.get, behaviours=build_behaviours(s, ids, paper),
                  start_yaw=yaw0)
+
+
+def _sender(world: World, node: str, modem: Modem, encoding: Encoding, frame_bytes: int | None,
+            header_bytes: int, frames_per_packet: int) -> Callable[..., None]:
+    """``ctx.send`` for ``node``: a message handed to its modem now (the built-in kind
+    ``position`` only)."""
+    def send(kind: str, fields: Any, dst: str | None) -> None:
+        if kind != PositionMessage.KIND:
+            raise ValueError(f"unknown message kind {kind!r} (expected one of: "
+                             f"{PositionMessage.KIND})")
+        if dst is not None:
+            raise ValueError(f"a {kind} message is broadcast (expected dst=None, got {dst!r})")
+        missing = [k for k in ("x", "y", "z") if k not in fields]
+        if missing:
+            raise ValueError(f"a {kind} message needs fields x, y, z (missing: "
+                             f"{', '.join(missing)})")
+        now = world.env.now
+        message = PositionMessage(now, float(fields["x"]), float(fields["y"]),
+                                  float(fields["z"]))
+        payload = frame_payload(encoding.encode(message), frame_bytes, frames_per_packet)
+        modem.send(Packet(world.packet_ids.take(), node, kind, payload, header_bytes, now,
+                          message))
+    return send
 
 
 def condition_of(node: str, when: WhenConfig, world: World) -> Callable[[float], bool]:
@@ -364,6 +410,8 @@ def build_world(s: Scenario, *, env: CountingEnvironment | None = None,
         if fleet is not None and node in fleet.index:
             message_of = fleet.message_of(node)
             channel.receivers[node] = fleet.receiver(node)
+            fleet.set_sender(node, _sender(world, node, modem, encoding, c.frame_bytes,
+                                           c.header_bytes, c.frames_per_packet or 1))
         else:
             here = positions[node]
 

@@ -1,0 +1,209 @@
+"""The paper's agent: EKF bank, target tracker, formation strategy and the moving set-point.
+
+Lives here: ``PaperSettings`` (its options, from the scenario's ``formation``, ``estimation``
+and ``sensing`` sections), ``PaperAgent`` (the behaviour ``paper``, written against the
+behaviour interface of ``base.py`` like any plug-in) and ``ClosedLoopPredictor`` (the
+service that predicts every paper agent's closed-loop EKFs in one batched call per estimator
+step). Not here: the models it uses (``estimation/``, ``formation/``, ``tracking.py``), the
+vehicle and its autopilot (``plant.py``, ``planner.py``).
+
+Each paper agent (the paper's Sections III-B/C, Algorithm 1; docs/agents.md):
+
+- on every pinger fix, updates its target tracker at its navigated position;
+- on every delivered ``position`` message, updates its EKF of the sender (the delayed-position
+  measurement model, ``estimation/bank.py``);
+- every formation period (``formation.rate_hz``), predicts its EKFs to now, runs the formation
+  strategy on what it knows only (its navigated position, its estimates of the others, its
+  target track), and commands its slot on the circle at the target's depth, facing the target,
+  moving with the target's estimated velocity, as its autopilot's set-point; it reports its
+  view of the formation for the agreement metric;
+- with ``estimation.motion_model: closed_loop``, its EKFs predict each other agent steered to
+  the slot *its* formation computation gave that agent (``ClosedLoopPredictor``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Generator
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import simpy
+from numpy.typing import NDArray
+
+from acomms_sim.agent.behaviour.base import AgentContext, Behaviour, Reception, TargetFix
+from acomms_sim.agent.control.autopilot import force_to_thrust
+from acomms_sim.agent.control.lqr import LQRGains
+from acomms_sim.agent.dynamics.params import VehicleParams
+from acomms_sim.agent.estimation.bank import EstimatorBank
+from acomms_sim.agent.estimation.closed_loop import closed_loop_step
+from acomms_sim.agent.formation.base import Assignment
+from acomms_sim.agent.planner import moving_setpoint
+from acomms_sim.agent.tracking import TargetTracker
+
+
+@dataclass(frozen=True)
+class PaperSettings:
+    """The paper agent's options (the scenario's values, as plain numbers)."""
+
+    params: VehicleParams
+    """The vehicle every agent runs (the closed-loop model predicts the others with it)."""
+    gains: LQRGains
+    strategy: Callable[..., Assignment]
+    strategy_options: dict[str, Any] = field(default_factory=dict)
+    radius: float = 10.0
+    formation_rate_hz: float = 1.0
+    pinger_noise_m: float = 0.3
+    nav_error_m: float = 0.2
+    estimation_dt: float = 0.05
+    """The estimators' prediction step (``estimation.predict_step_s``)."""
+    predict_method: str = "euler"
+    motion_model: str = "closed_loop"
+    closed_loop_noise: float = 0.15
+    process_noise: float = 0.05
+    measurement_var: float = 0.04
+    target_process_noise: float = 0.5
+
+
+class PaperAgent(Behaviour):
+    """The behaviour ``paper``: the agent of the paper (see the module docstring).
+
+    Parameters
+    ----------
+    settings : PaperSettings
+    fq_cache : dict, optional
+        Shared between the trackers of one run (the same intervals recur).
+    """
+
+    def __init__(self, settings: PaperSettings,
+                 fq_cache: dict[float, Any] | None = None) -> None:
+        super().__init__()
+        self.s = settings
+        self._fq_cache = fq_cache
+        self.assignment: Assignment | None = None
+        """The agent's last view of the formation."""
+
+    def setup(self, ctx: AgentContext) -> None:
+        s, mission = self.s, ctx.mission
+        ids = list(mission.ids)
+        self.ids = ids
+        self.me = mission.index(ctx.id)
+        x0 = mission.start_states
+        self.bank = EstimatorBank(
+            ctx.id, [b for b in ids if b != ctx.id], {b: x0[i, :3] for i, b in enumerate(ids)},
+            dt=s.estimation_dt, process_noise=s.process_noise,
+            measurement_var=s.measurement_var, motion_model=s.motion_model,
+            initial_states={b: x0[i] for i, b in enumerate(ids)},
+            closed_loop_noise=s.closed_loop_noise)
+        self.rows = [mission.index(b) for b in self.bank.subjects]
+        m = len(self.rows)
+        # closed loop: what this agent plans for each other agent (slot, velocity, facing)
+        self.plan_slot = x0[self.rows, :3].copy()
+        self.plan_vel = np.zeros((m, 3))
+        self.plan_face = np.repeat(mission.target_start[None], m, axis=0)
+        self.plan_t = 0.0
+        self.control_dt = mission.control_period_s
+        self.tracker = TargetTracker(mission.target_start,
+                                     s.pinger_noise_m**2 + s.nav_error_m**2,
+                                     s.target_process_noise, self._fq_cache)
+
+    # -- what it hears ----------------------------------------------------------------------
+    def on_target_fix(self, ctx: AgentContext, fix: TargetFix) -> None:
+        self.tracker.update(fix.t, fix.position)
+
+    def on_message(self, ctx: AgentContext, reception: Reception) -> None:
+        if reception.kind == "position" and reception.src in self.bank.filters:
+            f = reception.fields
+            self.bank.update(reception.src, (f["x"], f["y"], f["z"]), reception.t_sent,
+                             ctx.now)
+
+    # -- what it does -----------------------------------------------------------------------
+    def run(self, ctx: AgentContext) -> Generator[simpy.Event, Any, None]:
+        period = 1.0 / self.s.formation_rate_hz
+        j = 0
+        while True:
+            t = yield ctx.until(j * period)
+            j += 1
+            self.plan(ctx, t)
+
+    def plan(self, ctx: AgentContext, t: float) -> None:
+        """One formation update at tick ``t``: the strategy on what the agent knows, then its
+        slot as the autopilot's set-point."""
+        s, bank = self.s, self.bank
+        bank.predict_to(t)
+        known = np.empty((len(self.ids), 3))
+        for j, b in enumerate(self.ids):
+            known[j] = ctx.position() if j == self.me else bank.estimate(b)[0]
+        tpos, tvel = self.tracker.estimate(ctx.now)
+        result = s.strategy(known, tpos, s.radius, **s.strategy_options)
+        self.assignment = result
+        points = result.points(tpos, s.radius)
+        ctx.command_setpoint(points[self.me], tvel, face=tpos)
+        self.plan_slot = points[self.rows]
+        self.plan_vel[:] = tvel
+        self.plan_face[:] = tpos
+        self.plan_t = t
+        ctx.record_plan(result)
+
+    def estimates(self, t: float) -> tuple[list[str], NDArray[np.float64],
+                                           NDArray[np.float64]]:
+        bank = self.bank
+        bank.predict_to(t)
+        # estimates and the upper triangle of their position covariance
+        P = bank.P
+        return (bank.subjects, bank.X[:, :3, 0].copy(),
+                P[:, [0, 1, 2, 0, 0, 1], [0, 1, 2, 1, 2, 2]])
+
+    @classmethod
+    def batch_service(cls, agents: list[Behaviour]) -> ClosedLoopPredictor | None:
+        paper = [a for a in agents if isinstance(a, PaperAgent)]
+        if not paper or paper[0].s.motion_model != "closed_loop":
+            return None
+        paper = [a for a in paper if a.bank.subjects]  # one agent alone: no filters
+        return ClosedLoopPredictor(paper) if paper else None
+
+
+class ClosedLoopPredictor:
+    """One estimator step of every closed-loop filter of every paper agent, batched.
+
+    Each subject is steered by its autopilot to the slot its observer planned for it, over the
+    step from ``t - predict_step_s`` to ``t``: the reference is the set-point at the step's
+    start, as the subject's own autopilot saw it then (the set-point at ``t`` would lead the
+    subject by the target's speed times the step).
+
+    Parameters
+    ----------
+    agents : list of PaperAgent
+        Set up (``setup``), with the same settings, each with at least one subject.
+    """
+
+    def __init__(self, agents: list[PaperAgent]) -> None:
+        self.agents = agents
+        s = agents[0].s
+        self.s = s
+        self.force_map = force_to_thrust(s.params)
+        # every predict_step_s: a whole number of control periods (checked with the scenario)
+        self.every = max(1, round(s.estimation_dt / agents[0].control_dt))
+
+    def tick(self, k: int, t: float) -> None:
+        if k % self.every == 0 and k > 0:
+            self.predict(t)
+
+    def predict(self, t: float) -> None:
+        """Every filter of every agent from ``t - predict_step_s`` to ``t``."""
+        s = self.s
+        xs, refs = [], []
+        for a in self.agents:
+            x = a.bank.X[:, :, 0]
+            lead = t - s.estimation_dt - a.plan_t
+            xs.append(x)
+            refs.append(moving_setpoint(np.zeros_like(x), a.plan_slot, a.plan_vel,
+                                        a.plan_face, lead, x[:, 5]))
+        x_next, F = closed_loop_step(np.concatenate(xs), np.concatenate(refs), s.params,
+                                     s.gains, s.estimation_dt, self.force_map,
+                                     method=s.predict_method)
+        start = 0
+        for a in self.agents:
+            m = len(a.bank.subjects)
+            a.bank.apply_step(x_next[start:start + m], F[start:start + m])
+            start += m

@@ -1,0 +1,88 @@
+"""The set-points: what each vehicle's autopilot tracks, as its behaviour commanded it.
+
+Lives here: ``moving_setpoint`` (a set-point moving with a velocity, facing a moving point,
+its velocity fed forward in body axes) and ``Planner``, which holds every vehicle's last
+command (position and the time it was given, velocity, the point faced or a fixed yaw) and
+turns them, once per control period and for all vehicles in one call, into the autopilot's
+references (n, 12) and the thrust that holds their velocities against drag. Not here: what
+the commands are (the behaviours: ``acomms_sim.agent.behaviour``), the autopilot and dynamics
+(``plant.py``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from acomms_sim.agent.control.autopilot import feedforward_thrust, force_to_thrust
+from acomms_sim.agent.dynamics.params import VehicleParams
+
+
+def moving_setpoint(ref: NDArray[np.float64], slot: NDArray[np.float64],
+                    vel: NDArray[np.float64], face: NDArray[np.float64],
+                    lead: float | NDArray[np.float64],
+                    psi: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Write set-points moving with the target into ``ref`` (n, 12) and return it: the
+    slot and the point faced carried ``lead`` s (a number, or one per row, shape (n, 1)) along
+    the target's velocity ``vel`` (world), the yaw facing that point, and ``vel`` fed forward
+    in the body axes of yaw ``psi``."""
+    pos = slot + vel * lead
+    ref[:, :3] = pos
+    ahead = face + vel * lead
+    ref[:, 5] = np.arctan2(ahead[:, 1] - pos[:, 1], ahead[:, 0] - pos[:, 0])
+    c, s = np.cos(psi), np.sin(psi)
+    ref[:, 6] = c * vel[:, 0] + s * vel[:, 1]
+    ref[:, 7] = -s * vel[:, 0] + c * vel[:, 1]
+    ref[:, 8] = vel[:, 2]
+    return ref
+
+
+class Planner:
+    """Every vehicle's set-point.
+
+    Parameters
+    ----------
+    x0 : ndarray, shape (n, 12)
+        The start states: each vehicle holds its start until commanded.
+    face0 : ndarray, shape (n, 3)
+        The point each vehicle faces until commanded (the target's start).
+    params : VehicleParams
+        For the drag feed-forward.
+    """
+
+    def __init__(self, x0: NDArray[np.float64], face0: NDArray[np.float64],
+                 params: VehicleParams) -> None:
+        n = len(x0)
+        self.params = params
+        self.force_map = force_to_thrust(params)
+        self.ref = np.array(x0, dtype=np.float64)
+        """The references (n, 12) the autopilots track now."""
+        self.slot = self.ref[:, :3].copy()
+        self.vel = np.zeros((n, 3))
+        self.face = np.array(face0, dtype=np.float64)
+        self.yaw = np.full(n, np.nan)  # a fixed yaw (NaN: face ``face``)
+        self.t0 = np.zeros((n, 1))  # when each set-point was commanded
+        self.ff_thrust = np.zeros((n, params.allocation.shape[1]))
+
+    def command(self, i: int, position: NDArray[np.float64], velocity: NDArray[np.float64],
+                face: NDArray[np.float64] | None, yaw: float | None, t0: float) -> None:
+        """Vehicle ``i``'s new set-point: ``position`` at ``t0``, moving with ``velocity``,
+        facing ``face`` (moving with it too) or holding ``yaw``."""
+        self.slot[i] = position
+        self.vel[i] = velocity
+        if face is not None:
+            self.face[i] = face
+            self.yaw[i] = np.nan
+        else:
+            self.face[i] = position
+            self.yaw[i] = np.nan if yaw is None else yaw
+        self.t0[i, 0] = t0
+
+    def update(self, t: float, psi: NDArray[np.float64]) -> None:
+        """The references at ``t`` (yaw ``psi`` (n,) of the vehicles now, for the body-axes
+        feed-forward), and the thrust that holds their velocities against drag."""
+        moving_setpoint(self.ref, self.slot, self.vel, self.face, t - self.t0, psi)
+        fixed = ~np.isnan(self.yaw)
+        if fixed.any():
+            self.ref[fixed, 5] = self.yaw[fixed]
+        self.ff_thrust = feedforward_thrust(self.ref, self.params, self.force_map)

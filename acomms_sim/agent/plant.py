@@ -1,0 +1,86 @@
+"""The plant: every vehicle's true state, advanced by its autopilot in one batched call.
+
+Lives here: ``Plant``, the true states of all vehicles as one array (n, 12) and the control
+period's step: the LQR autopilot acting on each vehicle's *navigated* state (true attitude and
+velocities, position with its navigation error) toward its set-point, plus the drag
+feed-forward (``L^+ D(nu_ref) nu_ref``), or the thrust a behaviour commanded directly; the T200
+curve; the dynamics (RK4) with that thrust held over the period. One numpy call for all
+vehicles per control period. Not here: where the set-points come from (``planner.py``), the
+navigation error (``navigation.py``), the models themselves (``control/``, ``dynamics/``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from acomms_sim.agent.control.autopilot import autopilot_step, autopilot_thrust
+from acomms_sim.agent.control.lqr import LQRGains
+from acomms_sim.agent.dynamics.integrators import advance
+from acomms_sim.agent.dynamics.params import VehicleParams
+from acomms_sim.agent.dynamics.thrusters import delivered_thrust
+
+
+class Plant:
+    """The vehicles' true states and their autopilots.
+
+    Parameters
+    ----------
+    x0 : ndarray, shape (n, 12)
+        The true states at the start.
+    params : VehicleParams
+    gains : LQRGains
+    substeps : int or None
+        RK4 steps per control period (None: chosen from the state, see ``auto_substeps``).
+    """
+
+    def __init__(self, x0: NDArray[np.float64], params: VehicleParams, gains: LQRGains,
+                 substeps: int | None = None) -> None:
+        self.x = np.array(x0, dtype=np.float64)
+        self.params, self.gains, self.substeps = params, gains, substeps
+        n = len(self.x)
+        self.direct = np.zeros(n, dtype=bool)
+        """Vehicles whose thrust a behaviour commands directly (the autopilot is bypassed)."""
+        self.direct_thrust = np.zeros((n, params.allocation.shape[1]))
+
+    def position(self, i: int) -> tuple[float, float, float]:
+        """Vehicle ``i``'s true position (m)."""
+        p = self.x[i]
+        return (float(p[0]), float(p[1]), float(p[2]))
+
+    def speed(self, i: int) -> float:
+        """Vehicle ``i``'s true speed through the water (m/s: the norm of u, v, w)."""
+        u, v, w = self.x[i, 6:9]
+        return math.sqrt(float(u * u + v * v + w * w))
+
+    def command_thrust(self, i: int, thrust_N: NDArray[np.float64]) -> None:
+        """Thrust vehicle ``i`` directly (N per thruster) until ``release(i)``."""
+        self.direct_thrust[i] = thrust_N
+        self.direct[i] = True
+
+    def release(self, i: int) -> None:
+        """Give vehicle ``i`` back to its autopilot."""
+        self.direct[i] = False
+
+    def step(self, nav_err: NDArray[np.float64], ref: NDArray[np.float64],
+             ff_thrust: NDArray[np.float64], dt: float) -> None:
+        """Advance every vehicle by one control period ``dt``: the autopilot sees the
+        navigated state (``x`` with ``nav_err`` (n, 3) on the positions) and tracks ``ref``
+        (n, 12) with the feed-forward ``ff_thrust`` (n, 8)."""
+        nav_state = self.x.copy()
+        nav_state[:, :3] += nav_err
+        p = self.params
+        if not self.direct.any():
+            # the autopilot (LQR plus the drag feed-forward of the moving set-point) acts on
+            # the navigated state; the plant integrates the thrust it delivers
+            x_next, _ = autopilot_step(nav_state, ref, self.gains, p, dt, self.substeps,
+                                       feedforward=ff_thrust)
+        else:  # some thrusters are commanded directly, through the same thruster curve
+            thrust = autopilot_thrust(nav_state, ref, self.gains, p, ff_thrust)
+            thrust[self.direct] = delivered_thrust(self.direct_thrust[self.direct],
+                                                   p.thruster_curve, p.deadband_compensation)
+            x_next = advance(nav_state, thrust, dt, self.substeps, p)
+        x_next[:, :3] -= nav_err  # the controller saw the navigated state
+        self.x = x_next
