@@ -281,7 +281,7 @@ class Fleet:
                 yield resume
             if self._plans:
                 self.recorder.plans(t, self._plans)
-                self._plans = []
+                self._plans.clear()  # (the contexts append to this list)
             self.planner.update(t, self.plant.x[:, 5])
             if due["record"] * periods["record"] <= t + 1e-9:
                 self._record(t)

@@ -263,10 +263,25 @@ def paper_settings(s: Scenario) -> PaperSettings:
         target_process_noise=e.target_process_noise)
 
 
+BEHAVIOURS: dict[str, type[Behaviour]] = {"paper": PaperAgent}
+"""``agents.behaviour`` -> the behaviour's class (the built-ins are built by
+``build_behaviours``; a plug-in as ``cls(params)``)."""
+
+
 def build_behaviours(s: Scenario, ids: list[str], paper: PaperSettings) -> list[Behaviour]:
-    """One behaviour per vehicle agent, in agent order."""
+    """One behaviour per vehicle agent ``ids``, in agent order (``agents.behaviour``,
+    overridden per agent in ``agents.list``)."""
     cache: dict[float, Any] = {}  # the paper agents' trackers share their (F, Q) by interval
-    return [PaperAgent(paper, cache) for _ in ids]
+    specs = dict(zip(s.agents.ids(), s.agents.behaviours(), strict=True))
+    out: list[Behaviour] = []
+    for agent in ids:
+        spec = specs[agent]
+        if spec.kind == "paper":
+            out.append(PaperAgent(paper, cache))
+            continue
+        cls = _named("agent", spec.kind)
+        out.append(cls(cls.Params.model_validate(dict(spec.model_extra or {}))))
+    return out
 
 
 def build_fleet(s: Scenario, world: World, ids: list[str],

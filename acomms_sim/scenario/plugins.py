@@ -8,7 +8,8 @@ here: the built-in models (``acomms_sim.link``, ``acomms_sim.agent``) or their r
 (``build.py``), which this module reads.
 
 Where a scenario names a model (``formation.strategy``, ``comms.loss.kind``,
-``comms.mac.kind``, ``comms.phy.path_loss``, ``comms.phy.noise``), the name is, in this order:
+``comms.mac.kind``, ``comms.phy.path_loss``, ``comms.phy.noise``, ``agents.behaviour`` and
+``agents.list[].behaviour``), the name is, in this order:
 
 1. a built-in name (``bernoulli``, ``tdma``, ...);
 2. ``module:attr`` (``mylab.wedge:WedgeStrategy``; ``attr`` may be dotted), imported from
@@ -39,6 +40,9 @@ The contracts (checked when the scenario is loaded, so a wrong object is a locat
   :func:`acomms_sim.link.propagation.thorp.thorp_path_loss_db`.
 - **noise**: ``f(frequency_khz, shipping, wind_mps) -> dB re uPa^2/Hz``, as
   :func:`acomms_sim.link.propagation.noise.wenz_noise_psd_db`.
+- **agent** (behaviour): a subclass of :class:`acomms_sim.agent.behaviour.base.Behaviour`
+  with a ``Params`` pydantic model (the behaviour mapping's other keys), built as
+  ``cls(params)`` once per agent and run as that agent's process.
 """
 
 from __future__ import annotations
@@ -157,6 +161,25 @@ def _noises() -> dict[str, Any]:
     return dict(NOISE)
 
 
+def _behaviours() -> dict[str, Any]:
+    from acomms_sim.scenario.build import BEHAVIOURS
+
+    return dict(BEHAVIOURS)
+
+
+def _behaviour_check(obj: Any) -> str | None:
+    from acomms_sim.agent.behaviour.base import Behaviour
+
+    what = ("a subclass of acomms_sim.agent.behaviour.base.Behaviour with a Params pydantic "
+            "model")
+    if not (inspect.isclass(obj) and issubclass(obj, Behaviour)):
+        return f"is not a Behaviour subclass (expected {what})"
+    params = getattr(obj, "Params", None)
+    if not (inspect.isclass(params) and issubclass(params, BaseModel)):
+        return f"has no Params pydantic model (expected {what})"
+    return None
+
+
 @dataclass(frozen=True)
 class Kind:
     """One kind of swappable model."""
@@ -192,6 +215,8 @@ KINDS: dict[str, Kind] = {k.name: k for k in (
     Kind("noise", "comms.phy.noise", None, _noises,
          _callable("f(frequency_khz, shipping, wind_mps) -> dB re uPa^2/Hz"), False,
          ("wenz",)),
+    Kind("agent", "agents.behaviour", "acomms_sim.agents", _behaviours, _behaviour_check, True,
+         ("paper",)),
 )}
 """Every kind of model a scenario can name, by the name ``acomms-sim plugins`` shows."""
 
@@ -329,6 +354,12 @@ def named_models(s: Any) -> Iterator[tuple[str, Loc, str, dict[str, Any]]]:
     yield "mac", ("comms", "mac", "kind"), s.comms.mac.kind, _extras(s.comms.mac)
     yield "path_loss", ("comms", "phy", "path_loss"), s.comms.phy.path_loss, {}
     yield "noise", ("comms", "phy", "noise"), s.comms.phy.noise, {}
+    yield ("agent", ("agents", "behaviour", "kind"), s.agents.behaviour.kind,
+           _extras(s.agents.behaviour))
+    for i, a in enumerate(s.agents.list or []):
+        if a.behaviour is not None:
+            yield ("agent", ("agents", "list", i, "behaviour", "kind"), a.behaviour.kind,
+                   _extras(a.behaviour))
 
 
 def _extras(cfg: BaseModel) -> dict[str, Any]:
@@ -352,15 +383,19 @@ def check_scenario(s: Any, describe: Callable[[dict[str, Any]], str]
     found: dict[tuple[str, str], Plugin] = {}
     for kind, loc, name, params in named_models(s):
         if name in KINDS[kind].names:
-            continue
-        try:
-            plugin = resolve(kind, name)
-        except PluginError as exc:
-            errors.append((loc, str(exc), ""))
-            continue
-        if plugin.builtin:
-            continue
-        found.setdefault((kind, name), plugin)
+            # a built-in takes its parameters in its own schema, except those that declare
+            # Params (the behaviour paper takes none: a key given to it is an error)
+            builtin = KINDS[kind].builtins()[name] if params else None
+            if not hasattr(builtin, "Params"):
+                continue
+            plugin = Plugin(kind, name, builtin, "built-in")
+        else:
+            try:
+                plugin = resolve(kind, name)
+            except PluginError as exc:
+                errors.append((loc, str(exc), ""))
+                continue
+            found.setdefault((kind, name), plugin)
         if KINDS[kind].params:
             try:
                 plugin.obj.Params.model_validate(params)

@@ -658,6 +658,30 @@ class CommsConfig(Strict):
 
 
 # --- agents, target, the rest --------------------------------------------------------------
+class BehaviourConfig(BaseModel):
+    """An agent behaviour (``acomms_sim.agent.behaviour``): ``kind`` names it (``paper``, a
+    plug-in's ``MODULE:ATTR`` or a registered name), the other keys are its parameters,
+    validated by the behaviour's own ``Params`` model when the scenario is loaded. Written as
+    the name alone when it takes no parameters."""
+
+    model_config = ConfigDict(frozen=True, extra="allow")
+
+    kind: PluginName = "paper"
+
+
+def _behaviour_in(v: Any) -> Any:
+    return {"kind": v} if isinstance(v, str) else v
+
+
+def _behaviour_out(v: BehaviourConfig) -> Any:
+    extra = dict(v.model_extra or {})
+    return {"kind": v.kind, **extra} if extra else v.kind
+
+
+BehaviourSpec = Annotated[BehaviourConfig, BeforeValidator(_behaviour_in),
+                          PlainSerializer(_behaviour_out, when_used="always")]
+"""``NAME`` or ``{kind: NAME, PARAM: VALUE, ...}``."""
+
 VehicleKind = Literal["odysseus", "static"]
 
 
@@ -670,6 +694,8 @@ class AgentConfig(Strict):
         "a compass heading, within one turn either way"))] | None = Field(
         None, description="compass heading at the start (0 = north, 90 = east); default: "
                           "facing the target")
+    behaviour: BehaviourSpec | None = Field(
+        None, description="this agent's behaviour; default: agents.behaviour")
 
 
 class AgentsConfig(Strict):
@@ -679,6 +705,9 @@ class AgentsConfig(Strict):
         "each agent runs a filter per peer, N^2 in all"))] | None = None
     vehicle: VehicleKind = "odysseus"
     list: builtins.list[AgentConfig] | None = None
+    behaviour: BehaviourSpec = Field(
+        BehaviourConfig(), description="the agents' behaviour: paper, or a plug-in "
+                                       "(MODULE:ATTR or a registered name)")
 
     @model_validator(mode="after")
     def _one(self) -> AgentsConfig:
@@ -702,6 +731,12 @@ class AgentsConfig(Strict):
         if self.list is not None:
             return [a.id for a in self.list]
         return [f"auv{k + 1}" for k in range(self.count or 0)]
+
+    def behaviours(self) -> builtins.list[BehaviourConfig]:
+        """Each agent's behaviour, in agent order."""
+        if self.list is not None:
+            return [a.behaviour or self.behaviour for a in self.list]
+        return [self.behaviour] * (self.count or 0)
 
 
 class Segment(Strict):

@@ -24,6 +24,7 @@ PLUGIN = '''\
 """A test plug-in module: a loss model, a MAC and a strategy."""
 from pydantic import BaseModel, ConfigDict, Field
 
+from acomms_sim.agent.behaviour.base import Behaviour
 from acomms_sim.agent.formation import assign_slots
 from acomms_sim.link.loss.base import Verdict
 
@@ -64,6 +65,10 @@ class Late:
 def counted_assignment(positions, target, radius, **options):
     CALLS.append(len(positions))
     return assign_slots(positions, target, radius, **options)
+
+
+class Idle(Behaviour):
+    """An agent that decides nothing: its vehicle holds its start."""
 
 
 NOT_A_MODEL = 42
@@ -210,6 +215,8 @@ def _distribution(tmp_path: Path) -> Path:
         late = mylab_acomms:Late
         [acomms_sim.strategies]
         counted = mylab_acomms:counted_assignment
+        [acomms_sim.agents]
+        idle = mylab_acomms:Idle
         """))
     return site
 
@@ -234,6 +241,7 @@ def test_entry_points_of_an_installed_distribution_run_a_scenario(tmp_path, monk
     assert head == ["# plug-in comms.loss.0.kind: every_other from distribution mylab-acomms 0.3",
                     "# plug-in comms.mac.kind: late from distribution mylab-acomms 0.3"]
     assert resolve("strategy", "counted").origin == "mylab-acomms"
+    assert resolve("agent", "idle").origin == "mylab-acomms"
     # the resolved scenario loads back (the plug-in lines are comments)
     again = load(res.out / "scenario.resolved.yaml").scenario
     assert dump_resolved(again) == (res.out / "scenario.resolved.yaml").read_text()
@@ -245,7 +253,10 @@ def test_plugins_command_lists_names_and_origins(tmp_path):
     out = subprocess.run([sys.executable, "-m", "acomms_sim", "plugins", "--json"],
                          capture_output=True, text=True, check=True, env=env).stdout
     listing = json.loads(out)
-    assert set(listing) == {"strategy", "loss", "mac", "path_loss", "noise"}
+    assert set(listing) == {"strategy", "loss", "mac", "path_loss", "noise", "agent"}
+    assert listing["agent"] == [
+        {"name": "paper", "origin": "built-in", "version": None, "value": None},
+        {"name": "idle", "origin": "mylab-acomms", "version": "0.3", "value": "mylab_acomms:Idle"}]
     assert {"name": "tdma", "origin": "built-in", "version": None, "value": None} in listing["mac"]
     assert {"name": "counted", "origin": "mylab-acomms", "version": "0.3",
             "value": "mylab_acomms:counted_assignment"} in listing["strategy"]
@@ -271,10 +282,11 @@ def test_nothing_in_a_run_folder_causes_an_import(tmp_path, monkeypatch):
 
 def test_the_built_in_names_are_the_registries():
     from acomms_sim.agent.formation import STRATEGIES
-    from acomms_sim.scenario.build import LOSS_MODELS, MACS, NOISE, PATH_LOSS
+    from acomms_sim.scenario.build import BEHAVIOURS, LOSS_MODELS, MACS, NOISE, PATH_LOSS
     from acomms_sim.scenario.plugins import KINDS
 
     for kind, registry in (("strategy", STRATEGIES), ("loss", LOSS_MODELS), ("mac", MACS),
-                           ("path_loss", PATH_LOSS), ("noise", NOISE)):
+                           ("path_loss", PATH_LOSS), ("noise", NOISE),
+                           ("agent", BEHAVIOURS)):
         assert list(KINDS[kind].names) == list(registry), kind
         assert all(resolve(kind, n).obj is registry[n] for n in registry)
