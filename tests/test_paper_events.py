@@ -60,3 +60,19 @@ def test_robots_ablation_script():
     cells = proc.stdout.strip().split(" | ")
     assert cells[0] == "| 3" and cells[2].startswith("1.000")
     assert cells[4] == "0 (0)" and cells[6] == "0 0 0 |"
+
+
+def test_ranging_study_script():
+    # docs/ranging_study.py on 30 s runs of one model and seed: every figure is there, and the
+    # ranges fused per agent and second are what the schedules give: one way, a range per
+    # delivered packet; two way, a reply per 3 s ping (each agent pings every 3 s)
+    import ranging_study
+
+    table = ranging_study.study(seeds=1, duration=30.0, models=("constant_velocity",))
+    assert set(table) == {("constant_velocity", v, w) for v in ranging_study.VARIANTS
+                          for w in ranging_study.WAYS}
+    assert all(r["ranges_per_agent_s"] == 0 for (_, _, w), r in table.items() if w == "none")
+    assert all(r["estimation.position_rmse_m"] > 0 for r in table.values())
+    two_way = table["constant_velocity", "sparse", "two_way"]["ranges_per_agent_s"]
+    assert 0.25 < two_way <= 1 / 3 + 1e-9
+    assert "| constant_velocity | noisy | one_way |" in ranging_study.markdown(table)

@@ -22,8 +22,8 @@ process, the clock of the control grid (``control.rate_hz``), does at each tick,
 
 Packets: ``message_of`` gives what a vehicle's periodic broadcast says (its navigated
 position, stamped now); ``receiver`` hands a delivered packet to the receiving agent's
-behaviour; ``set_sender`` wires an agent's ``ctx.send`` to its modem. Not here: the link
-layer, the models (dynamics, control, estimation, formation: the sibling packages), the
+behaviour, ``range_receiver`` a range its modem measured; ``set_sender`` wires an agent's
+``ctx.send`` to its modem. Not here: the link layer, the models (dynamics, control, estimation, formation: the sibling packages), the
 metrics.
 """
 
@@ -43,6 +43,7 @@ from acomms_sim.agent.behaviour.base import (
     BatchService,
     Behaviour,
     Mission,
+    RangeFix,
     Reception,
     TargetFix,
     _Wake,
@@ -217,6 +218,16 @@ class Fleet:
                       else dict(getattr(message, "fields", {}) or {}))
             behaviour.on_message(ctx, Reception(now, packet.src, packet.kind, fields, t_sent,
                                                 now - t_sent, record.snr_db, record.range_m))
+        return receive
+
+    def range_receiver(self, agent: str) -> Callable[[str, float, float, bool], None]:
+        """The callback the channel calls with each range ``agent``'s modem measures: it goes
+        to the agent's behaviour (``on_range``)."""
+        behaviour, ctx, env = self.behaviours[self.index[agent]], self.contexts[
+            self.index[agent]], self.env
+
+        def receive(other: str, range_m: float, t_range: float, two_way: bool) -> None:
+            behaviour.on_range(ctx, RangeFix(env.now, other, range_m, t_range, two_way))
         return receive
 
     # -- compatibility: what the recorder holds ---------------------------------------------

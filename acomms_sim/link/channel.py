@@ -52,6 +52,7 @@ from acomms_sim.link.loss.schedule import DropoutSchedule
 from acomms_sim.link.loss.snr import LinkBudget
 from acomms_sim.link.modems import FrameErrors
 from acomms_sim.link.packet import Encoding, Packet, PositionMessage
+from acomms_sim.link.ranging import RANGING_KINDS, RangeNoise, RangeReceiver, TwoWayRanging
 from acomms_sim.link.records import RxRecord, TxRecord
 
 if TYPE_CHECKING:
@@ -129,6 +130,8 @@ class Channel:
     clocks : dict, optional
         Node id -> its ``Clock`` (``comms.clocks``): delivered receptions then carry the
         one-way travel-time range the receiver measured (``link/clocks.py``).
+    range_noise : RangeNoise, optional
+        Timing jitter on each measured travel time (``comms.ranging.travel_time_std_s``).
     encoding : Encoding
         To decode delivered payloads for receivers.
     payload_noise_var : float
@@ -145,7 +148,8 @@ class Channel:
                  encoding: Encoding | None = None, payload_noise_var: float = 0.0,
                  rng: np.random.Generator | None = None, rx_threshold_db: float = 10.0,
                  sense_levels: bool = False, frame_errors: FrameErrors | None = None,
-                 clocks: dict[str, Clock] | None = None) -> None:
+                 clocks: dict[str, Clock] | None = None,
+                 range_noise: RangeNoise | None = None) -> None:
         if collisions not in COLLISION_MODES:
             raise ValueError(f"collisions must be one of {COLLISION_MODES}, got {collisions!r}")
         self.env = env
@@ -162,6 +166,11 @@ class Channel:
         self.rx_threshold_db = rx_threshold_db
         self.frame_errors = frame_errors
         self.clocks = clocks
+        self.range_noise = range_noise
+        self.ranging: TwoWayRanging | None = None
+        """Pings and replies (``comms.ranging.two_way``): answers pings, measures replies."""
+        self.range_receivers: dict[str, RangeReceiver] = {}
+        """Per node: gets every range it measures (``estimation.use_ranges``)."""
         self.sense_levels = sense_levels or frame_errors is not None
         self._noise_db = self.budget.noise_db
         self._noise_lin = 10.0 ** (self._noise_db / 10.0)
@@ -370,13 +379,23 @@ class Channel:
                     interfered = bool(rec.overlaps) if self.collisions == "sinr" else (
                         rec.collided and self.collisions == "lock_on")
                     cause = "collision" if interfered else "snr"
-        range_m = None
+        range_m = t_range = None
+        two_way = False
         clocks = self.clocks
         if clocks is not None and cause is None:
             # the sender's clock stamped the first bit leaving, the receiver's its arrival
             t_tx = rec.t_start - rec.dist / self.sound_speed
             range_m = owtt_range_m(clocks[rec.src], clocks[rec.dst], t_tx, rec.t_start,
                                    self.sound_speed)
+            if self.range_noise is not None:
+                range_m += self.range_noise.one_way(self.sound_speed)
+            t_range = rec.t_start - range_m / self.sound_speed
+        if (cause is None and self.ranging is not None
+                and rec.packet.kind in RANGING_KINDS):
+            measured = self.ranging.delivered(rec.packet, rec.dst, rec.t_end)
+            if measured is not None:  # a reply at its pinger: the two-way range
+                range_m, t_range = measured
+                two_way = True
         record = RxRecord(self.env.now, rec.packet.id, rec.src, rec.dst, rec.t_start, rec.dist,
                           rec.dist / self.sound_speed, "lost" if cause else "delivered", cause,
                           snr, frames, frames_ok, range_m)
@@ -391,6 +410,10 @@ class Channel:
             receiver = self.receivers.get(rec.dst)
             if receiver is not None and rec.packet.kind == PositionMessage.KIND:
                 receiver(rec.packet, self._decode(rec.packet), record)
+            if range_m is not None:
+                ranger = self.range_receivers.get(rec.dst)
+                if ranger is not None:
+                    ranger(rec.src, range_m, typing.cast(float, t_range), two_way)
 
     def _decode(self, packet: Packet) -> PositionMessage:
         """What the receiver reads: the decoded payload, with Gaussian noise on x, y and z."""

@@ -1,6 +1,7 @@
 """The modem of one node: a byte-rate-limited transmitter with a bounded FIFO queue.
 
-Lives here: ``Modem`` (queue, MAC grant, airtime, tx dropouts) and ``airtime_s``. Not here:
+Lives here: ``Modem`` (queue, MAC grant, airtime, tx dropouts, and ``reply``: a hardware-timed
+answer sent ahead of the queue, as a ping's reply) and ``airtime_s``. Not here:
 what the water does with a transmission (``channel.py``); the half-duplex rule is enforced by
 the channel, which knows every node's transmit intervals.
 
@@ -84,6 +85,7 @@ class Modem:
         self.busy = False
         self.senses = isinstance(mac, CarrierSense)
         self._attempt = 0
+        self._tx_end = -1.0  # when the current transmission's last bit leaves
         self.airtime_used_s = 0.0
         self.packets_sent = 0
 
@@ -112,6 +114,10 @@ class Modem:
 
     def _start(self, _event: object = None) -> None:
         now = self.env.now
+        if now < self._tx_end:
+            # a reply (``reply``) is on air: ask the MAC again when it ends
+            self.env.timeout(self._tx_end - now).callbacks.append(lambda _e: self._request())
+            return
         if self.senses:
             self._attempt += 1
             verdict = typing.cast(CarrierSense, self.mac).access(self.node_id, now,
@@ -134,11 +140,33 @@ class Modem:
                                        packet.bytes_on_air))
             self._idle()
             return
+        self.env.timeout(self._on_air(packet, now)).callbacks.append(self._finish)
+
+    def _on_air(self, packet: Packet, now: float) -> float:
         duration = airtime_s(packet.bytes_on_air, self.byte_rate, self.preamble_s)
         self.airtime_used_s += duration
         self.packets_sent += 1
+        self._tx_end = now + duration
         self.channel.transmit(self, packet, now, now + duration)
-        self.env.timeout(duration).callbacks.append(self._finish)
+        return duration
+
+    def reply(self, packet: Packet) -> None:
+        """Put ``packet`` on air now, ahead of the queue and without the MAC: a modem's
+        hardware-timed answer (the ping reply after its fixed turnaround, ``ranging.py``).
+        A packet queued meanwhile waits for it to end. If the node is transmitting, the reply
+        is dropped (cause ``modem_busy``); under a tx dropout, with cause ``tx_dropout``;
+        at or after the run's end, nothing is sent."""
+        now = self.env.now
+        if now >= self.end_s:
+            return
+        cause = ("modem_busy" if now < self._tx_end else
+                 "tx_dropout" if self.schedule and self.schedule.tx_blocked(self.node_id, now)
+                 else None)
+        if cause is not None:
+            self.hooks.drop(DropRecord(now, packet.id, self.node_id, cause,
+                                       packet.bytes_on_air))
+            return
+        self._on_air(packet, now)
 
     def _finish(self, _event: object = None) -> None:
         self._idle()

@@ -19,7 +19,7 @@ CAUSES: tuple[str, ...] = (
 )
 """Every loss cause a reception (``rx``) or a packet (``drop``) can carry."""
 
-DROP_CAUSES: tuple[str, ...] = ("queue_full", "tx_dropout", "channel_busy")
+DROP_CAUSES: tuple[str, ...] = ("queue_full", "tx_dropout", "channel_busy", "modem_busy")
 
 
 @dataclass(slots=True)

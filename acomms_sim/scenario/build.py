@@ -46,6 +46,7 @@ from acomms_sim.link.packet import (
 )
 from acomms_sim.link.propagation.noise import wenz_noise_psd_db
 from acomms_sim.link.propagation.thorp import thorp_path_loss_db
+from acomms_sim.link.ranging import RangeNoise, TwoWayRanging
 from acomms_sim.link.traffic import Broadcaster, periodic_times, poisson_times
 from acomms_sim.scenario.schema import (
     DropoutConfig,
@@ -57,6 +58,7 @@ from acomms_sim.scenario.schema import (
     WhenConfig,
     max_span_m,
     payload_bytes,
+    ranging_pairs,
     sound_speed_of,
     start_positions,
 )
@@ -244,6 +246,25 @@ def vehicle_ids(s: Scenario) -> list[str]:
     return [i for i in s.agents.ids() if kinds[i] != "static"]
 
 
+def range_variances(s: Scenario) -> dict[str, float]:
+    """What the EKF bank takes a range's variance (m^2) to be, beside the receiver's navigation
+    error (``PaperSettings``): ``estimation.range_std_m`` squared if given, else from the
+    clocks and the jitter: one way, ``2 (c offset_s_std)^2 + (c travel_time_std_s)^2`` plus
+    ``2 (c drift_ppm_std 1e-6 t)^2`` growing with the time t (two independent clocks); two
+    way, ``(c travel_time_std_s)^2 / 2`` (offsets cancel; drift is negligible)."""
+    e, c = s.estimation, s.comms
+    if e.range_std_m is not None:
+        var = e.range_std_m**2
+        return {"owtt_var_m2": var, "owtt_var_rate_m2_s2": 0.0, "twtt_var_m2": var}
+    speed = sound_speed_of(c.sound_speed)
+    jitter = (speed * c.ranging.travel_time_std_s) ** 2
+    clocks = c.clocks
+    offset = 0.0 if clocks is None else clocks.offset_s_std
+    drift = 0.0 if clocks is None else clocks.drift_ppm_std * 1e-6
+    return {"owtt_var_m2": 2.0 * (speed * offset) ** 2 + jitter,
+            "owtt_var_rate_m2_s2": 2.0 * (speed * drift) ** 2, "twtt_var_m2": jitter / 2.0}
+
+
 def paper_settings(s: Scenario) -> PaperSettings:
     """The paper agent's options from the scenario's formation, estimation and sensing."""
     # estimation.predict_step_s against the control rate is checked with the scenario (schema.py)
@@ -260,7 +281,8 @@ def paper_settings(s: Scenario) -> PaperSettings:
         closed_loop_noise=e.closed_loop_noise,
         # the sender's navigation error, the payload noise and the 1 cm quantisation
         measurement_var=n.nav_error_m**2 + s.comms.payload_noise_var + 1e-4 / 12,
-        target_process_noise=e.target_process_noise)
+        target_process_noise=e.target_process_noise, use_ranges=e.use_ranges,
+        **range_variances(s))
 
 
 BEHAVIOURS: dict[str, type[Behaviour]] = {"paper": PaperAgent}
@@ -391,6 +413,8 @@ def build_world(s: Scenario, *, env: CountingEnvironment | None = None,
     c = s.comms
     encoding = ENCODINGS[c.message_encoding]()
     losses, _ = link_losses(s, world.streams)
+    clocks = None if c.clocks is None else draw_clocks(
+        ids, c.clocks.offset_s_std, c.clocks.drift_ppm_std, world.streams.get)
     collisions, rx_threshold_db, sinr_threshold_db = _collisions(c)
     channel = Channel(
         world.env, ids, position_of, sound_speed_of(c.sound_speed), losses,
@@ -402,8 +426,9 @@ def build_world(s: Scenario, *, env: CountingEnvironment | None = None,
         frame_errors=None if c.fer_curve is None else FrameErrors(
             tuple((float(a), float(b)) for a, b in c.fer_curve), c.frame_bytes,
             world.streams.get("frames")),
-        clocks=None if c.clocks is None else draw_clocks(
-            ids, c.clocks.offset_s_std, c.clocks.drift_ppm_std, world.streams.get))
+        clocks=clocks,
+        range_noise=None if c.ranging.travel_time_std_s == 0 else RangeNoise(
+            c.ranging.travel_time_std_s, world.streams.get("ranging/noise")))
     world.channel = channel
     mac_context = MacContext(
         ids, channel, world.streams,
@@ -436,4 +461,20 @@ def build_world(s: Scenario, *, env: CountingEnvironment | None = None,
         world.broadcasters[node] = Broadcaster(
             world.env, node, modem, times, message_of, encoding, c.frame_bytes,
             c.header_bytes, world.packet_ids, s.duration, c.frames_per_packet or 1)
+        if fleet is not None and node in fleet.index and (
+                c.clocks is not None or c.ranging.two_way is not None):
+            channel.range_receivers[node] = fleet.range_receiver(node)
+    tw = c.ranging.two_way
+    if tw is not None:
+        pairs = ranging_pairs(s)
+        pingers = list(dict.fromkeys(a for a, _ in pairs))
+        ranging = TwoWayRanging(
+            world.env, world.modems, {a: [b for p, b in pairs if p == a] for a in pingers},
+            {a: (float(world.streams.get(f"ranging/phase/{a}").uniform(0.0, tw.period_s))
+                 if tw.phase == "random" else float(tw.phase)) for a in pingers},
+            tw.period_s, tw.turnaround_s, tw.ping_bytes, c.header_bytes, c.byte_rate,
+            c.preamble_s, sound_speed_of(c.sound_speed), clocks, world.packet_ids, s.duration,
+            channel.range_noise)
+        channel.ranging = ranging
+        world.hooks.on_tx.append(ranging.tx)
     return world

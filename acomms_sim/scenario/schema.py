@@ -391,6 +391,35 @@ class ClocksConfig(Strict):
         0.0, description="ppm, standard deviation of each node's clock drift")
 
 
+class TwoWayConfig(Strict):
+    """Two-way travel-time pings (the WHOI Micro-Modem's ``$CCMPC``): each pinger pings its
+    peers in turn every ``period_s``; the addressed modem replies ``turnaround_s`` after the
+    ping's last bit; the pinger's reply rx record carries the range (``link/ranging.py``)."""
+
+    period_s: PeriodS = Field(10.0, description="s between one pinger's pings")
+    pairs: list[tuple[NodeId, NodeId]] | Literal["all"] = Field(
+        "all", description="[[PINGER, REPLIER], ...] or all: every ordered pair of nodes")
+    turnaround_s: Annotated[float, Bounds(0, 60, unit="s", why=(
+        "a modem answers within a minute"))] = Field(
+        0.5, description="s, from the ping's last bit to the reply's first (replier's clock)")
+    ping_bytes: Annotated[int, Bounds(1, 65535, integer=True, unit="bytes", why=(
+        "no acoustic modem's packet is larger than 64 KiB"))] = Field(
+        2, description="payload bytes of a ping and of a reply (a Micro-Modem mini-packet: "
+                       "13 bits), comms.header_bytes added on air")
+    phase: TimeS | Literal["random"] = Field(
+        "random", description="s or random: each pinger's first ping (random: U[0, period_s))")
+
+
+class RangingConfig(Strict):
+    """Ranges from the comms: two-way pings, and timing jitter on every measured travel time
+    (one-way ranges come with ``comms.clocks``)."""
+
+    two_way: TwoWayConfig | None = Field(None, description="pings between modems (null: none)")
+    travel_time_std_s: Annotated[float, Bounds(0, 1, unit="s", why=(
+        "a detector off by a second measures no range"))] = Field(
+        0.0, description="s, Gaussian jitter on each measured travel time")
+
+
 class LinkConfig(Strict):
     """Overrides for one directed link."""
 
@@ -616,6 +645,7 @@ class CommsConfig(Strict):
     phy: PhyConfig = PhyConfig()
     clocks: ClocksConfig | None = Field(
         None, description="node clocks for one-way travel-time ranging (null: no ranges)")
+    ranging: RangingConfig = RangingConfig()
 
     @model_validator(mode="before")
     @classmethod
@@ -823,6 +853,13 @@ class EstimationConfig(Strict):
     process_noise: Noise = Field(0.05, description="m^2/s^3, acceleration noise of the EKFs")
     target_process_noise: Noise = Field(0.5, description="m^2/s^3, of the target tracker")
     closed_loop_noise: Noise = Field(0.15, description="m^2/s, closed_loop model's random walk")
+    use_ranges: bool = Field(
+        False, description="feed the ranges the comms measure (comms.clocks: one-way; "
+                           "comms.ranging.two_way: pings) to the EKF bank")
+    range_std_m: Annotated[float, Bounds(1e-4, 1e4, unit="m", why=(
+        "from a tenth of a millimetre to 10 km"))] | None = Field(
+        None, description="m, a range's standard deviation in the EKF besides the receiver's "
+                          "navigation error (null: from comms.clocks and the jitter)")
 
     @model_validator(mode="before")
     @classmethod
@@ -969,6 +1006,7 @@ def cross_check(s: Scenario) -> tuple[list[tuple[Loc, str]], list[tuple[Loc, str
                 f"would draw about {expected:.3g} dropout windows (expected at most "
                 f"{MAX_OUTAGE_WINDOWS}: longer mean_on_s / mean_off_s)")))
     errors.extend(_rate_checks(s))
+    errors.extend(_ranging_checks(s))
     size = encoded_size_bytes(c.message_encoding)
     if c.message_encoding == "compact":
         from acomms_sim.link.packet import POSITION_FIELDS
@@ -1011,6 +1049,54 @@ def cross_check(s: Scenario) -> tuple[list[tuple[Loc, str]], list[tuple[Loc, str
                              f"a TDMA cycle ({frame:.4g} s) is longer than broadcast_period "
                              f"({c.broadcast_period} s): queues will fill"))
     return errors, warnings
+
+
+def ranging_pairs(s: Scenario) -> builtins.list[tuple[str, str]]:
+    """The (pinger, replier) pairs of ``comms.ranging.two_way`` (none without it)."""
+    tw = s.comms.ranging.two_way
+    if tw is None:
+        return []
+    ids = s.agents.ids()
+    return ([(a, b) for a in ids for b in ids if a != b] if tw.pairs == "all"
+            else [(a, b) for a, b in tw.pairs])
+
+
+def _ranging_checks(s: Scenario) -> builtins.list[tuple[Loc, str]]:
+    """Pairs naming unknown nodes, a node pinging itself, and ranges asked for but never
+    measured."""
+    out: builtins.list[tuple[Loc, str]] = []
+    ids = s.agents.ids()
+    r = s.comms.ranging
+    tw = r.two_way
+    if tw is not None and tw.pairs != "all":
+        seen: dict[tuple[str, str], int] = {}
+        for i, pair in enumerate(tw.pairs):
+            for j, name in enumerate(pair):
+                if name not in ids:
+                    out.append((("comms", "ranging", "two_way", "pairs", i, j),
+                                f"unknown node {name!r} (expected one of {', '.join(ids)})"))
+            if pair[0] == pair[1]:
+                out.append((("comms", "ranging", "two_way", "pairs", i),
+                            f"{pair[0]} pings itself (expected two different nodes)"))
+            elif pair in seen:
+                out.append((("comms", "ranging", "two_way", "pairs", i),
+                            f"the pair [{pair[0]}, {pair[1]}] again (first at "
+                            f"comms.ranging.two_way.pairs.{seen[pair]})"))
+            else:
+                seen[pair] = i
+    if tw is not None and not ranging_pairs(s):
+        out.append((("comms", "ranging", "two_way", "pairs"),
+                    "no pairs to ping (expected two nodes or more)"))
+    measured = s.comms.clocks is not None or tw is not None
+    if r.travel_time_std_s > 0 and not measured:
+        out.append((("comms", "ranging", "travel_time_std_s"),
+                    "no travel time is measured (expected comms.clocks or "
+                    "comms.ranging.two_way)"))
+    if s.estimation.use_ranges and not measured:
+        out.append((("estimation", "use_ranges"),
+                    "no ranges are measured (expected comms.clocks for one-way ranges or "
+                    "comms.ranging.two_way for pings)"))
+    return out
 
 
 MAX_OUTAGE_WINDOWS = 100_000

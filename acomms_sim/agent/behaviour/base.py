@@ -15,7 +15,9 @@ vehicles on the control grid (``control.rate_hz``); a behaviour woken at a contr
 before the autopilot acts at that tick, so a set-point commanded then is tracked from that
 tick on. Between its wake-ups a behaviour hears of the world through two callbacks, called
 synchronously when the reading happens: ``on_target_fix`` (the pinger, at
-``sensing.pinger_rate_hz``) and ``on_message`` (a delivered packet, with its reception record).
+``sensing.pinger_rate_hz``), ``on_message`` (a delivered packet, with its reception record)
+and ``on_range`` (a range the modem measured, with ``comms.clocks`` or
+``comms.ranging.two_way``).
 
 What a real vehicle could not know is not in the context: the context holds no reference to
 the world, the plant, the channel or the other agents. Its own position comes from the
@@ -36,8 +38,8 @@ import simpy
 from numpy.typing import ArrayLike, NDArray
 from pydantic import BaseModel, ConfigDict
 
-__all__ = ["AgentContext", "BatchService", "Behaviour", "Mission", "NoParams", "Reception",
-           "TargetFix"]
+__all__ = ["AgentContext", "BatchService", "Behaviour", "Mission", "NoParams", "RangeFix",
+           "Reception", "TargetFix"]
 
 
 class NoParams(BaseModel):
@@ -135,6 +137,33 @@ class Reception:
     range_m: float | None = None
 
 
+@dataclass(frozen=True)
+class RangeFix:
+    """A range this agent's modem measured to another node (``comms.clocks``: one way, on
+    every delivered packet; ``comms.ranging.two_way``: on the reply to each of its pings).
+
+    Attributes
+    ----------
+    t : float
+        s, when the modem reported it (the packet's last bit).
+    src : str
+        The other node.
+    range_m : float
+        m, the range, with the modem's errors in it (clocks, timing jitter).
+    t_range : float
+        s, the time the range is of: one way, when the packet left (the arrival less the
+        travel time); two way, halfway between the ping leaving and the reply leaving.
+    two_way : bool
+        Whether it is a two-way (ping) range.
+    """
+
+    t: float
+    src: str
+    range_m: float
+    t_range: float
+    two_way: bool
+
+
 class _Wake(simpy.Event):
     """An event the fleet fires at a control tick, ahead of the ordinary events of that instant
     (SimPy's URGENT priority), so that a woken behaviour runs before the autopilot acts."""
@@ -194,6 +223,8 @@ class AgentContext:
         """Receptions not yet taken (``Behaviour.on_message``'s default appends here)."""
         self.target_fixes: list[TargetFix] = []
         """Pinger fixes not yet taken (``Behaviour.on_target_fix``'s default appends here)."""
+        self.range_fixes: list[RangeFix] = []
+        """Ranges not yet taken (``Behaviour.on_range``'s default appends here)."""
         self._clock = clock
         self._tick_time = tick_time
         self._navigation = navigation
@@ -334,6 +365,10 @@ class Behaviour:
     def on_message(self, ctx: AgentContext, reception: Reception) -> None:
         """A packet was delivered to the agent (default: appended to ``ctx.inbox``)."""
         ctx.inbox.append(reception)
+
+    def on_range(self, ctx: AgentContext, fix: RangeFix) -> None:
+        """The modem measured a range (default: appended to ``ctx.range_fixes``)."""
+        ctx.range_fixes.append(fix)
 
     def estimates(self, t: float) -> tuple[list[str], NDArray[np.float64],
                                            NDArray[np.float64]] | None:

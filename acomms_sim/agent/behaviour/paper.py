@@ -11,7 +11,8 @@ Each paper agent (the paper's Sections III-B/C, Algorithm 1; docs/agents.md):
 
 - on every pinger fix, updates its target tracker at its navigated position;
 - on every delivered ``position`` message, updates its EKF of the sender (the delayed-position
-  measurement model, ``estimation/bank.py``);
+  measurement model, ``estimation/bank.py``); with ``estimation.use_ranges``, on every range
+  its modem measures, updates its EKF of that agent (``EstimatorBank.update_range``);
 - every formation period (``formation.rate_hz``), predicts its EKFs to now, runs the formation
   strategy on what it knows only (its navigated position, its estimates of the others, its
   target track), and commands its slot on the circle at the target's depth, facing the target,
@@ -31,12 +32,18 @@ import numpy as np
 import simpy
 from numpy.typing import NDArray
 
-from acomms_sim.agent.behaviour.base import AgentContext, Behaviour, Reception, TargetFix
+from acomms_sim.agent.behaviour.base import (
+    AgentContext,
+    Behaviour,
+    RangeFix,
+    Reception,
+    TargetFix,
+)
 from acomms_sim.agent.control.autopilot import force_to_thrust
 from acomms_sim.agent.control.lqr import LQRGains
 from acomms_sim.agent.dynamics.params import VehicleParams
 from acomms_sim.agent.estimation.bank import EstimatorBank
-from acomms_sim.agent.estimation.closed_loop import closed_loop_step
+from acomms_sim.agent.estimation.closed_loop import closed_loop_step, delayed_position_h12
 from acomms_sim.agent.formation.base import Assignment
 from acomms_sim.agent.planner import moving_setpoint
 from acomms_sim.agent.tracking import TargetTracker
@@ -63,6 +70,14 @@ class PaperSettings:
     process_noise: float = 0.05
     measurement_var: float = 0.04
     target_process_noise: float = 0.5
+    use_ranges: bool = False
+    """Fuse the ranges the modem measures (``estimation.use_ranges``)."""
+    owtt_var_m2: float = 0.0
+    """A one-way range's variance in the EKF (m^2), besides the agent's navigation error."""
+    owtt_var_rate_m2_s2: float = 0.0
+    """Its growth with time (m^2/s^2, times t^2: the clocks' drift)."""
+    twtt_var_m2: float = 0.0
+    """A two-way range's variance in the EKF (m^2), besides the agent's navigation error."""
 
 
 class PaperAgent(Behaviour):
@@ -116,6 +131,19 @@ class PaperAgent(Behaviour):
             f = reception.fields
             self.bank.update(reception.src, (f["x"], f["y"], f["z"]), reception.t_sent,
                              ctx.now)
+
+    def on_range(self, ctx: AgentContext, fix: RangeFix) -> None:
+        """With ``estimation.use_ranges``: a range to another agent updates its EKF, from the
+        agent's own navigated position at the range's time (taken back along its own
+        velocity), with the range's variance plus its own navigation error's."""
+        s = self.s
+        if not s.use_ranges or fix.src not in self.bank.filters:
+            return
+        now = ctx.now
+        own = delayed_position_h12(ctx.navigation(), now - fix.t_range)
+        var = s.nav_error_m**2 + (s.twtt_var_m2 if fix.two_way else
+                                  s.owtt_var_m2 + s.owtt_var_rate_m2_s2 * fix.t_range**2)
+        self.bank.update_range(fix.src, fix.range_m, fix.t_range, now, own, var)
 
     # -- what it does -----------------------------------------------------------------------
     def run(self, ctx: AgentContext) -> Generator[simpy.Event, Any, None]:

@@ -18,6 +18,11 @@ solution", IEEE TAES 38(3), 2002, discusses the exact form).
 The measurement noise is the sum of the payload noise variance, the sender's navigation error
 variance (its DVL-aided fix, 0.2 m in the paper) and the encoding's quantisation (res^2/12).
 
+Ranges (``update_range``, ``estimation.use_ranges``). A range the comms measured to a subject
+(one-way travel time with synchronised clocks, or a two-way ping) is one scalar measurement
+``|p - p_o|`` of the subject's position ``p`` (retrodicted to the range's time as above) from
+the owner's own navigated position ``p_o``.
+
 Batched prediction. The filters' states and covariances live in two arrays of the bank,
 ``X`` (m, 6, 1) and ``P`` (m, 6, 6), and each filter's ``x`` and ``P`` are views of its rows, so
 one matrix product predicts every filter of the bank: the same ``x = F x``,
@@ -29,7 +34,7 @@ arrays and the views restored.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
@@ -174,6 +179,55 @@ class EstimatorBank:
         ekf.x, ekf.P = self.X[i], self.P[i]
         self.last_update[subject] = t_msg
 
+    def update_range(self, subject: str, range_m: float, t_range: float, t_now: float,
+                     own_position: ArrayLike, range_var: float) -> bool:
+        """Fuse a range (m) to ``subject`` measured as of ``t_range``, known at ``t_now``.
+
+        The measurement model is ``h(x) = |p(x, Δ) - p_o|``: the subject's position retrodicted
+        ``Δ = t - t_range`` along the model (as ``update`` does), against the owner's own
+        navigated position ``p_o`` at ``t_range`` (``range_h``, Jacobian ``range_H``), one
+        scalar measurement through filterpy's EKF update with its Joseph-form covariance.
+        ``R = range_var + q Δ^3/3``, where ``range_var`` holds the range's own noise and the
+        owner's navigation error (projected on the line of sight, a variance per axis counts
+        once). A range is a measurement of the relative geometry only (Bar-Shalom, Li &
+        Kirubarajan 2001, ch. 10, the EKF for nonlinear measurements; cooperative AUV
+        navigation from acoustic ranges: Webster, Eustice, Singh & Whitcomb, "Advances in
+        single-beacon one-way-travel-time acoustic navigation for underwater vehicles",
+        IJRR 31(8), 2012; Fallon, Papadopoulos, Leonard & Patrikalakis, "Cooperative AUV
+        navigation using a single maneuvering surface craft", IJRR 29(12), 2010).
+
+        Returns whether the range was used (not when the estimate sits on ``p_o``: no line of
+        sight to linearise along).
+        """
+        self.predict_to(t_now)
+        ekf = self.filters[subject]
+        delay = max(self.t - t_range, 0.0)
+        own = np.asarray(own_position, dtype=float).reshape(3)
+        position, jacobian = self._delayed(delay)
+        if np.linalg.norm(position(ekf.x) - own) < 1e-6:
+            return False
+        R = np.array([[range_var + self.q * delay**3 / 3.0]])
+        ekf.update(np.array([[float(range_m)]]),
+                   lambda x: range_H(position(x), jacobian(x), own),
+                   lambda x: np.array([[range_h(position(x), own)]]), R=R)
+        i = self._row[subject]
+        self.X[i], self.P[i] = ekf.x, ekf.P
+        if self.dim_x == 12:
+            constrain(self.X[i, :, 0][None, :])
+        ekf.x, ekf.P = self.X[i], self.P[i]
+        return True
+
+    def _delayed(self, delay: float) -> tuple[
+            Callable[[NDArray[np.float64]], NDArray[np.float64]],
+            Callable[[NDArray[np.float64]], NDArray[np.float64]]]:
+        """The subject's position ``delay`` s ago as a function of a filter's state (dim_x, 1),
+        shape (3,), and its Jacobian (3, dim_x)."""
+        if self.dim_x == 6:
+            H = delayed_position_H(delay)
+            return (lambda x: delayed_position_h(x[:, 0], delay)), (lambda x: H)
+        return ((lambda x: delayed_position_h12(x[:, 0], delay)),
+                (lambda x: delayed_position_H12(x[:, 0], delay)))
+
     def estimate(self, subject: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Position (3,) and its covariance (3, 3) of ``subject`` at the current grid time."""
         ekf = self.filters[subject]
@@ -183,6 +237,25 @@ class EstimatorBank:
         """Full state (6,) or (12,) and its covariance."""
         ekf = self.filters[subject]
         return ekf.x[:, 0].copy(), ekf.P.copy()
+
+
+def range_h(position: NDArray[np.float64], own: NDArray[np.float64]) -> float:
+    """The range (m) from ``own`` (3,) to ``position`` (3,)."""
+    return float(np.linalg.norm(position - own))
+
+
+def range_H(position: NDArray[np.float64], position_H: NDArray[np.float64],
+            own: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Jacobian (1, dim_x) of ``range_h`` through a position of Jacobian ``position_H``
+    (3, dim_x): the unit line of sight ``u = (p - p_o) / |p - p_o|`` times it, ``u' dp/dx``.
+
+    Examples
+    --------
+    >>> range_H(np.array([3.0, 4.0, 0.0]), np.eye(3), np.zeros(3)).tolist()
+    [[0.6, 0.8, 0.0]]
+    """
+    d = position - own
+    return (d / np.linalg.norm(d))[None, :] @ position_H
 
 
 def nees(error: ArrayLike, cov: ArrayLike) -> float:
