@@ -23,8 +23,8 @@ process, the clock of the control grid (``control.rate_hz``), does at each tick,
 Packets: ``message_of`` gives what a vehicle's periodic broadcast says (its navigated
 position, stamped now); ``receiver`` hands a delivered packet to the receiving agent's
 behaviour, ``range_receiver`` a range its modem measured; ``set_sender`` wires an agent's
-``ctx.send`` to its modem. Not here: the link layer, the models (dynamics, control, estimation, formation: the sibling packages), the
-metrics.
+``ctx.send`` to its modem. Not here: the link layer, the models (dynamics, control,
+estimation, formation: the sibling packages), the metrics.
 """
 
 from __future__ import annotations

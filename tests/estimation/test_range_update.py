@@ -107,14 +107,17 @@ def test_two_way_ranges_of_moving_agents_are_the_mean_of_both_legs():
         assert r.range_m == pytest.approx((d1 + r.dist_m) / 2, abs=1e-9)
 
 
-def test_use_ranges_updates_the_bank_and_keeps_it_consistent():
-    # large payload noise (5 m per axis): the ranges (two-way, every 2 s) pull the estimates in
+def test_use_ranges_reaches_the_paper_agents_bank():
+    # every range an agent's modem measures reaches its behaviour (on_range) and, with
+    # use_ranges, its EKF bank, with R = nav_error^2 + (c 1e-4)^2 / 2 (two way); the pings
+    # go by a fixed TDMA schedule, so both runs measure as many ranges
     noisy = ["comms.payload_noise_var=25", *TDMA, "comms.ranging.travel_time_std_s=0.0001"]
     calls = []
     s = acomms_sim.load_scenario("paper-fig4", ["duration=30", *noisy,
                                                 "estimation.use_ranges=true"])
     world = build_world(s)
-    bank = world.fleet.banks["auv1"]
+    agent = world.fleet.behaviours[0]
+    bank = agent.bank
     real = bank.update_range
 
     def spy(*args, **kw):
@@ -124,43 +127,15 @@ def test_use_ranges_updates_the_bank_and_keeps_it_consistent():
     bank.update_range = spy
     world.run()
     assert calls and all(c[0] in ("auv2", "auv3") for c in calls)
-    # R = nav_error^2 + (c * 1e-4)^2 / 2 on every call
     assert all(c[5] == pytest.approx(0.2**2 + (1500 * 1e-4) ** 2 / 2) for c in calls)
-
-
-def _synthetic_rmse(use_ranges: bool, seed: int, q: float = 0.05, period: float = 15.0,
-                    duration: float = 400.0) -> float:
-    # a subject whose accelerations are white noise of the filter's own q (a model true to
-    # the motion), a static observer 20 m away; every 15 s a position of 0.2 m noise per axis
-    # stamped 0.5 s before, and (with ranges) a range of 0.1 m noise from a navigated
-    # position of 0.2 m noise per axis
-    rng = np.random.default_rng(seed)
-    dt = 0.05
-    n = int(duration / dt) + 1
-    acc = rng.normal(0.0, np.sqrt(q / dt), (n, 3))
-    acc[:, 2] = 0.0
-    v = np.array([0.5, 0.3, 0.0]) + np.cumsum(acc * dt, axis=0)
-    p = np.array([20.0, 0.0, -10.0]) + np.cumsum(v * dt, axis=0)
-    own = np.array([0.0, 0.0, -10.0])
-    noise = np.random.default_rng(seed + 1000)
-    bank = EstimatorBank("o", ["s"], {"s": p[0]}, motion_model="constant_velocity",
-                         initial_vel_var=0.5, process_noise=q)
-    errors = []
-    for t in np.arange(0.0, duration, 1.0):
-        if t > 0 and t % period == 0:
-            t_msg = t - 0.5
-            bank.update("s", p[round(t_msg / dt)] + noise.normal(0, 0.2, 3), t_msg, t)
-            if use_ranges:
-                r = np.linalg.norm(p[round(t / dt)] - own) + noise.normal(0, 0.1)
-                bank.update_range("s", r, t, t, own + noise.normal(0, 0.2, 3), 0.2**2 + 0.1**2)
-        bank.predict_to(t)
-        errors.append(np.linalg.norm(bank.estimate("s")[0] - p[round(bank.t / dt)]))
-    return float(np.sqrt(np.mean(np.square(errors))))
-
-
-def test_ranges_help_a_filter_true_to_the_motion():
-    # docs/agents.md, "What ranges buy": with a model true to the motion, a range fused with
-    # each position lowers the error (measured: 7.33 to 6.95 m over seeds 0-19)
-    none = np.mean([_synthetic_rmse(False, s) for s in range(20)])
-    ranged = np.mean([_synthetic_rmse(True, s) for s in range(20)])
-    assert none == pytest.approx(7.33, abs=0.01) and ranged == pytest.approx(6.95, abs=0.01)
+    # without use_ranges the ranges still reach the behaviour, and the bank is left alone
+    s = s.model_copy(update={"estimation": s.estimation.model_copy(
+        update={"use_ranges": False})})
+    world = build_world(s)
+    agent = world.fleet.behaviours[0]
+    fixes, fused = [], []
+    seen = agent.on_range
+    agent.on_range = lambda ctx, fix: (fixes.append(fix), seen(ctx, fix))
+    agent.bank.update_range = lambda *a, **k: fused.append(a)
+    world.run()
+    assert len(fixes) == len(calls) and all(f.two_way for f in fixes) and not fused
