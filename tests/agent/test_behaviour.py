@@ -59,7 +59,7 @@ def test_the_context_exposes_no_truth(monkeypatch):
     ctx = fleet.contexts[2]
     public = {k: getattr(ctx, k) for k in dir(ctx) if not k.startswith("_")}
     assert {k for k, v in public.items() if not callable(v)} == {
-        "id", "mission", "inbox", "target_fixes", "now"}
+        "id", "mission", "inbox", "target_fixes", "range_fixes", "now"}
     assert ctx.id == "auv3" and isinstance(ctx.mission, Mission)
     assert set(vars(ctx.mission)) == {"ids", "start_states", "target_start", "control_period_s"}
     world.run()
