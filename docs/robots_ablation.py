@@ -21,7 +21,7 @@ import warnings
 import numpy as np
 
 import acomms_sim
-from acomms_sim.agent.formation.base import Assignment
+from acomms_sim.agent.formation.base import AGREEMENT_SLACK_RAD, Assignment
 
 
 def main() -> None:
@@ -60,7 +60,7 @@ def main() -> None:
                 np.maximum(u, d, out=u)
             for u in updates.values():
                 at_tol += int(u.max() >= tol - 1e-6)
-                if u.max() > tol:
+                if u.max() > tol + np.degrees(AGREEMENT_SLACK_RAD):  # as agrees_with
                     worst.append(u.max())
                     who.append(int(u.argmax()))
     worst_a, who_a = np.array(worst), np.array(who)

@@ -86,3 +86,24 @@ def test_random_path_bounded_and_seeded():
     speeds = [np.linalg.norm(a.state(t)[1]) for t in np.arange(0, 500, 0.5)]
     assert max(speeds) <= 2.0 + 1e-9 and np.mean(speeds) == pytest.approx(1.0, abs=0.25)
     assert a.state(321.0)[0] == pytest.approx(b.state(321.0)[0])
+
+
+def test_agreement_at_exactly_the_tolerance_does_not_depend_on_round_off():
+    # 72 candidates are 360/72 = 5 degrees apart, so two candidates two steps apart differ by
+    # exactly 10 degrees, the default tolerance: they agree (|d| <= tolerance), for every pair.
+    # Before the slack, np.angle put 33 of the 72 pairs (e.g. candidates 3 and 5) a few 1e-16
+    # rad above math.radians(10), and those views disagreed.
+    from acomms_sim.agent.formation.base import Assignment, candidates_on_circle
+
+    grid = candidates_on_circle(72)
+    tol = math.radians(10.0)
+    a3, a5 = Assignment(grid[[3]]), Assignment(grid[[5]])
+    assert abs(np.angle(np.exp(1j * (grid[3] - grid[5])))) > tol  # the round-off case
+    assert a3.agrees_with(a5, tol) and a5.agrees_with(a3, tol)
+    for k in range(72):
+        two, three = Assignment(grid[[(k + 2) % 72]]), Assignment(grid[[(k + 3) % 72]])
+        here = Assignment(grid[[k]])
+        assert here.agrees_with(two, tol) and two.agrees_with(here, tol)
+        assert not here.agrees_with(three, tol)  # 15 degrees: beyond the tolerance
+    # across the wrap: candidates 71 (355 deg) and 1 (5 deg) are 10 degrees apart
+    assert Assignment(grid[[71, 0]]).agrees_with(Assignment(grid[[1, 2]]), tol)

@@ -7,6 +7,15 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+#: Slack (rad) added to the agreement tolerance. Slots are angles on a candidate grid (72
+#: candidates: 5 deg steps), so the default tolerance of 10 deg is exactly two steps, and the
+#: difference of two candidates two steps apart comes out of ``np.angle`` up to a few 1e-16 rad
+#: either side of ``math.radians(10)``: without the slack, float round-off decides whether two
+#: views of the same formation agree (33 of the 72 two-step pairs did not). 1e-9 rad is far
+#: above that round-off and far below any difference that means something (1e-8 m on a 10 m
+#: circle).
+AGREEMENT_SLACK_RAD = 1e-9
+
 
 @dataclass(frozen=True)
 class Assignment:
@@ -28,9 +37,13 @@ class Assignment:
     def agrees_with(self, other: Assignment, tolerance_rad: float) -> bool:
         """Whether two agents' views put every agent at the same slot, within
         ``tolerance_rad`` (estimates differ by centimetres between agents, so an exact match of
-        candidate indices would call two views of the same formation different)."""
+        candidate indices would call two views of the same formation different).
+
+        A difference equal to the tolerance agrees, whatever its last bit:
+        ``|d| <= tolerance_rad + AGREEMENT_SLACK_RAD`` (see ``AGREEMENT_SLACK_RAD``).
+        """
         d = np.angle(np.exp(1j * (self.angles - other.angles)))
-        return bool(np.all(np.abs(d) <= tolerance_rad))
+        return bool(np.all(np.abs(d) <= tolerance_rad + AGREEMENT_SLACK_RAD))
 
     def points(self, centre: NDArray[np.float64], radius: float) -> NDArray[np.float64]:
         """The slots as world points (n, 3), at the centre's depth."""
