@@ -1,13 +1,15 @@
 """The paper's "some stability is lost ... when the number of robots exceeds six", measured.
 
 Run: ``python docs/make_robots_trend.py [--counts 3 4 5 6 7 8] [--seeds 3] [--duration S]
-[-o docs/figures/robots-trend.png]``
+[--jobs N] [-o docs/figures/robots-trend.png]``
 
 It runs the bundled ``paper-robots`` scenario (Fig. 4's path over an ideal channel) for each
 number of agents and seed, prints one markdown row per count (means over the seeds) and draws
 the trend. Besides metrics.json's figures it measures the formation's *rotation*: the mean
 absolute rate (deg/s) at which the agents' angles about the target change, in the frame that
 turns with the target's heading, after 60 s; an ideal formation that holds its slots has 0.
+``--jobs N`` runs N of the (count, seed) runs at a time in separate processes (default 1);
+each run is independent, so the table is the same for any N.
 """
 
 from __future__ import annotations
@@ -44,6 +46,7 @@ def rotation_deg_s(states, agents, settle_s: float = 60.0) -> float:
 
 
 def run(count: int, seed: int, duration: float | None) -> dict[str, float]:
+    warnings.simplefilter("ignore")
     s = acomms_sim.load_scenario("paper-robots", [f"agents.count={count}"], seed=seed,
                                  duration=duration)
     res = acomms_sim.run(s)
@@ -58,16 +61,27 @@ def main() -> None:
     ap.add_argument("--counts", type=int, nargs="+", default=[3, 4, 5, 6, 7, 8])
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--duration", type=float, default=None)
+    ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("-o", "--out", type=Path,
                     default=Path(__file__).parent / "figures" / "robots-trend.png")
     args = ap.parse_args()
     table: dict[int, dict[str, list[float]]] = {}
+    pairs = [(count, seed) for count in args.counts for seed in range(1, args.seeds + 1)]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        for count in args.counts:
-            for seed in range(1, args.seeds + 1):
-                for k, v in run(count, seed, args.duration).items():
-                    table.setdefault(count, {}).setdefault(k, []).append(v)
+        if args.jobs > 1:
+            from concurrent.futures import ProcessPoolExecutor
+
+            big_first = sorted(pairs, key=lambda p: -p[0])  # the longest runs start first
+            with ProcessPoolExecutor(args.jobs) as pool:
+                done = dict(zip(big_first, pool.map(run, *zip(*big_first, strict=True),
+                                                    [args.duration] * len(pairs)), strict=True))
+            rows = [done[p] for p in pairs]
+        else:
+            rows = [run(count, seed, args.duration) for count, seed in pairs]
+    for (count, _), row in zip(pairs, rows, strict=True):
+        for k, v in row.items():
+            table.setdefault(count, {}).setdefault(k, []).append(v)
     print("| robots | " + " | ".join(label for _, label in COLUMNS) + " |")
     print("| --- |" + " --- |" * len(COLUMNS))
     for count, cols in table.items():
