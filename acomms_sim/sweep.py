@@ -8,6 +8,11 @@ a seed derived from ``master_seed``), ``run_one`` (one run, in a worker) and ``r
 ``seed``, ``status`` (``ok`` or ``failed``), ``error``, ``run_dir`` and every metrics.json
 figure flattened with dots. Not here: the models, or plotting (``sweep_plot``).
 
+Local workers fork from one server process that has imported the simulator once
+(``start_worker_server``): spawned workers would each start a fresh interpreter and import
+dask, numpy, pandas, scipy and acomms_sim themselves, seconds of start-up that a sweep of short
+runs pays before its first row (docs/performance.md, "Sweeps").
+
 Seeds: run ``k`` of point ``i`` gets ``SeedSequence([master_seed, i, k])``'s first 31-bit word,
 so adding seeds or points never changes the seeds of the runs already there.
 """
@@ -324,6 +329,8 @@ def run_sweep(path: str | Path, out: str | Path, *, workers: int | None = None,
     """
     from acomms_sim.outdir import claim
 
+    if scheduler is None:
+        start_worker_server()  # its imports overlap the validation below
     cfg, source = load_sweep(path)
     out_dir = Path(out)
     lock = claim(out_dir, force=force or resume, owned=() if resume else (*SWEEP_FILES, JOURNAL))
@@ -335,13 +342,86 @@ def run_sweep(path: str | Path, out: str | Path, *, workers: int | None = None,
         lock.release()
 
 
+WORKER_PRELOAD = ("distributed", "acomms_sim.sweep", "acomms_sim.runner",
+                  "acomms_sim.scenario.load", "acomms_sim.scenario.build")
+"""What the local workers' fork server imports before it forks them: Dask's worker and
+everything one run needs (numpy, pandas, pyarrow, scipy, pydantic and filterpy come with
+them)."""
+
+
+def _forkserver_ok() -> bool:
+    """Whether local workers fork from the server: the platform has a fork server and the
+    Dask configuration leaves the start method at its default (``spawn``)."""
+    import multiprocessing
+
+    import dask
+    import distributed  # noqa: F401  (loads Dask's distributed.* configuration)
+
+    return ("forkserver" in multiprocessing.get_all_start_methods()
+            and dask.config.get("distributed.worker.multiprocessing-method") == "spawn")
+
+
+def start_worker_server() -> bool:
+    """Start, without waiting for it, the fork server that local Dask workers fork from.
+
+    The server is a fresh interpreter (as a spawned worker would be: no threads, no state of
+    the caller's) that imports :data:`WORKER_PRELOAD` once; each worker is then a fork of it,
+    ready at once, where a spawned worker imports all of it again (seconds per worker, on a
+    machine whose cores the runs need). It starts with Dask's
+    ``distributed.nanny.pre-spawn-environ`` (``OMP_NUM_THREADS=1``, ...) and the hash seed a
+    Nanny gives its spawned workers, so a worker's environment is what it would be under
+    ``spawn``. One server serves the process's lifetime (later sweeps reuse it); it exits with
+    the process.
+
+    Returns
+    -------
+    bool
+        False where it does not apply (no fork server on this platform, e.g. Windows, or a
+        start method set in the Dask configuration): workers start as Dask starts them.
+    """
+    if not _forkserver_ok():
+        return False
+    import os
+    from multiprocessing import forkserver
+
+    import dask
+    from distributed.utils import get_mp_context
+
+    with dask.config.set({"distributed.worker.multiprocessing-method": "forkserver"}):
+        ctx = get_mp_context()  # Dask sets its own preload list once: before ours, not after
+    env = {k: str(v) for k, v in
+           dask.config.get("distributed.nanny.pre-spawn-environ", {}).items()}
+    env.setdefault("PYTHONHASHSEED", "6640")  # as distributed.nanny.Nanny does
+    os.environ.update(env)  # what a Nanny does before it spawns (see its docstring)
+    ctx.set_forkserver_preload(list(WORKER_PRELOAD))
+    forkserver.ensure_running()
+    return True
+
+
+def _local_cluster(workers: int | None, stack: Any) -> Any:
+    """A local cluster of ``workers`` processes (default: the cores), one thread each, that
+    fork from the server of :func:`start_worker_server` (its start method held in ``stack``
+    while the cluster lives, so a restarted worker forks too)."""
+    import os
+
+    import dask
+    from dask.distributed import LocalCluster
+
+    if start_worker_server():
+        stack.enter_context(dask.config.set(
+            {"distributed.worker.multiprocessing-method": "forkserver"}))
+    return stack.enter_context(LocalCluster(
+        n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
+        dashboard_address=None))
+
+
 def _run_sweep(cfg: SweepConfig, source: Path, out_dir: Path, *, workers: int | None,
                scheduler: str | None, keep_runs: bool, kept: dict[int, dict[str, Any]],
                on_result: Callable[[int, int], None] | None) -> Path:
-    import os
+    import contextlib
 
     import yaml
-    from dask.distributed import Client, LocalCluster, as_completed
+    from dask.distributed import Client, as_completed
 
     from acomms_sim.outdir import dumps_strict, write_text_atomic
 
@@ -358,16 +438,13 @@ def _run_sweep(cfg: SweepConfig, source: Path, out_dir: Path, *, workers: int | 
     if on_result is not None and rows:
         on_result(len(rows), len(specs))
     client: Any = None
-    cluster: Any = None
+    stack = contextlib.ExitStack()
     try:
         if todo:
             if scheduler is not None:
                 client = Client(scheduler)
             else:
-                cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1,
-                                       threads_per_worker=1, processes=True,
-                                       dashboard_address=None)
-                client = Client(cluster)
+                client = Client(_local_cluster(workers, stack))
             futures = {client.submit(run_one, str(source), s.overrides, s.seed,
                                      run_dirs[s.index], pure=False): s for s in todo}
             for fut in as_completed(futures):
@@ -390,8 +467,7 @@ def _run_sweep(cfg: SweepConfig, source: Path, out_dir: Path, *, workers: int | 
         journal.close()
         if client is not None:
             client.close()
-        if cluster is not None:
-            cluster.close()
+        stack.close()  # the local cluster, then the start method
     return _write_results(cfg, rows, out_dir)
 
 

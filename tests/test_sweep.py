@@ -91,3 +91,60 @@ def test_a_failing_run_is_a_row(tmp_path):
 
     row = run_one("tdma-ring", ("duration=5", "comms.byte_rate=-1"), 1, None)
     assert row["status"] == "failed" and "byte_rate" in row["error"]
+
+
+WALL_CLOCK = {"runtime.wall_s", "runtime.realtime_factor", "runtime.receptions_per_s", "run_dir"}
+
+
+def _table_without_wall_clock(results_csv):
+    import csv
+    import io
+
+    rows = list(csv.reader(results_csv.open(newline="", encoding="utf-8")))
+    keep = [i for i, name in enumerate(rows[0]) if name not in WALL_CLOCK]
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\n").writerows([[r[i] for i in keep] for r in rows])
+    return buf.getvalue()
+
+
+def test_results_do_not_depend_on_the_number_of_workers(tmp_path):
+    # the same sweep on 1 and 2 local workers: results.csv byte for byte but for the columns
+    # that measure the machine (wall time) or name the folder, and every trace byte for byte
+    from acomms_sim.sweep import run_sweep
+
+    sweep = tmp_path / "s.yaml"
+    sweep.write_text(json.dumps({
+        "version": 1, "name": "t", "base": "tdma-ring", "master_seed": 3, "seeds": 3,
+        "set": {"duration": 8, "comms.loss.kind": "bernoulli"},
+        "grid": {"comms.loss.p": [0.1, 0.4]}}))
+    for w in (1, 2):
+        run_sweep(sweep, tmp_path / f"w{w}", workers=w)
+    one, two = (_table_without_wall_clock(tmp_path / f"w{w}" / "results.csv") for w in (1, 2))
+    assert one == two and len(one.splitlines()) == 7
+    assert "runtime.events" in one.splitlines()[0]  # the event count is the run's, kept
+    for k in range(6):
+        a, b = (tmp_path / f"w{w}" / "runs" / f"{k:05d}" / "trace.jsonl" for w in (1, 2))
+        assert a.read_bytes() == b.read_bytes()
+
+
+def test_local_workers_fork_from_a_server_that_imported_the_simulator():
+    # a worker is a fork of one server process that imported acomms_sim's run modules, with
+    # the environment a spawned Dask worker gets (OMP_NUM_THREADS=1, a fixed hash seed)
+    import contextlib
+    from multiprocessing import forkserver
+
+    from dask.distributed import Client
+
+    from acomms_sim.sweep import _local_cluster, start_worker_server
+
+    if not start_worker_server():
+        pytest.skip("no fork server on this platform")
+    probe = ("(__import__('os').getppid(), 'acomms_sim.runner' in __import__('sys').modules,"
+             " __import__('os').environ.get('OMP_NUM_THREADS'),"
+             " __import__('os').environ.get('PYTHONHASHSEED'))")
+    with contextlib.ExitStack() as stack:
+        client = stack.enter_context(Client(_local_cluster(2, stack)))
+        seen = client.run(eval, probe)
+    server = forkserver._forkserver._forkserver_pid  # type: ignore[attr-defined]
+    assert len(seen) == 2
+    assert all(tuple(v) == (server, True, "1", "6640") for v in seen.values()), seen

@@ -63,8 +63,11 @@ def sweep_command(
         expand,
         load_sweep,
         run_sweep,
+        start_worker_server,
     )
 
+    if scheduler is None:
+        start_worker_server()  # the workers' imports, on another core while this validates
     with user_errors():
         cfg, _ = load_sweep(target)
     from acomms_sim.scenario.schema import default_out_dir  # never outside runs/
