@@ -376,8 +376,9 @@ def start_worker_server() -> bool:
     Returns
     -------
     bool
-        False where it does not apply (no fork server on this platform, e.g. Windows, or a
-        start method set in the Dask configuration): workers start as Dask starts them.
+        False where it does not apply (no fork server on this platform, e.g. Windows, or the
+        Dask configuration sets ``distributed.worker.multiprocessing-method`` to ``fork`` or
+        ``forkserver`` itself): workers start as Dask starts them.
     """
     if not _forkserver_ok():
         return False
@@ -391,7 +392,8 @@ def start_worker_server() -> bool:
         ctx = get_mp_context()  # Dask sets its own preload list once: before ours, not after
     env = {k: str(v) for k, v in
            dask.config.get("distributed.nanny.pre-spawn-environ", {}).items()}
-    env.setdefault("PYTHONHASHSEED", "6640")  # as distributed.nanny.Nanny does
+    if env.get("PYTHONHASHSEED") in (None, "0"):
+        env["PYTHONHASHSEED"] = "6640"  # as distributed.nanny.Nanny does
     os.environ.update(env)  # what a Nanny does before it spawns (see its docstring)
     ctx.set_forkserver_preload(list(WORKER_PRELOAD))
     forkserver.ensure_running()
