@@ -2,8 +2,10 @@
 
 Lives here: ``ModemPreset`` (byte rate, preamble, frame size, frames per packet, frame error
 rate against SNR, and where each number comes from), the table ``MODEMS`` that
-``comms.modem: NAME`` picks from, and ``umodem_fh_fsk_per``, ns-3's packet error model of the
-Micro-Modem's FH-FSK frame that the ``micromodem_fsk0`` curve is tabulated from, and
+``comms.modem: NAME`` picks from, ``umodem_fh_fsk_per``, ns-3's packet error model of the
+Micro-Modem's FH-FSK frame that the ``micromodem_fsk0`` curve is tabulated from,
+``noncoherent_bfsk_fer``, the frame error rate of noncoherently detected binary FSK that the
+``unetstack_fhbfsk`` curve is tabulated from, and
 ``FrameErrors``, the decoder that loses each frame of a reception with the curve's probability
 at its SNR, independently (the channel calls it). Not here: applying a preset to a scenario
 (``scenario/schema.py``: a preset fills the keys the scenario leaves out) or deciding which
@@ -34,6 +36,22 @@ Sources
   "80-5400 bps"; Goby3 ``abc_driver.cpp``: "0 ~= 80 bps"); its frame error rate from ns-3's
   ``UanPhyPerUmodem`` (``src/uan/model/uan-phy-gen.cc``: rate-1/2, constraint-length-9
   convolutional code with soft Viterbi decoding and a CRC that corrects one bit error).
+- UnetStack's CONTROL channel (FH-BFSK), the default CONTROL channel of UnetStack-based modems
+  such as Subnero's: its parameters as Unet audio (UnetStack's own software modem) lists them,
+  org-arl/unet-blog ``_posts/2020-12-06-converting-your-laptop-to-a-janus-modem-using-unetaudio.md``
+  at commit fb59729117d6 (2020-12-08; ``phy``: ``basebandRate 12000.0``; ``phy[1]``:
+  ``frameLength = 18``, ``frameDuration 2.04``, ``dataRate 70.588234``, ``errorDetection
+  true``, ``fecList [ICONV2]``, ``fmin = 9520.0``, ``fstep = 160.0``, ``hops = 13``,
+  ``preamble = (480 samples)``; the post's current version,
+  ``_posts/2020-12-06-converting-your-laptop-into-a-janus-modem-using-unetaudio.md``, keeps the
+  ``phy[1]`` figures but not the baseband rate or the preamble) and
+  ``_posts/2021-04-21-frequency-band-control-in-unetstack.md`` ("The default CONTROL channel in
+  UnetStack-based modems is such an FHBFSK scheme"; "The effective bandwidth can be roughly
+  taken as fstep x hops x 2": 4160 Hz). Its frame error rate: noncoherent binary FSK in white
+  Gaussian noise, ``Pb = exp(-Eb/(2 N0)) / 2`` (Proakis and Salehi, *Digital Communications*,
+  5th ed., 2008, noncoherent detection of binary orthogonal signals; MathWorks
+  ``berawgn(5, 'fsk', 2, 'noncoherent')`` = 0.1029, the example of
+  https://uk.mathworks.com/help/comm/ref/fskdemod.html, is this formula at 5 dB).
 """
 
 from __future__ import annotations
@@ -43,7 +61,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["MODEMS", "FrameErrors", "ModemPreset", "umodem_fh_fsk_per"]
+__all__ = ["MODEMS", "FrameErrors", "ModemPreset", "noncoherent_bfsk_fer", "umodem_fh_fsk_per"]
 
 
 def _n_choose_k(n: int, k: int) -> float:
@@ -81,6 +99,28 @@ def umodem_fh_fsk_per(sinr_db: float, frame_bytes: int = 32) -> float:
     bits = frame_bytes * 8
     per = 1.0 - (1.0 - pb) ** bits - _n_choose_k(288, 1) * pb * (1.0 - pb) ** (bits - 1)
     return min(1.0, max(0.0, per))
+
+
+def noncoherent_bfsk_fer(snr_db: float, bandwidth_hz: float, bit_rate_bps: float,
+                         frame_bits: int) -> float:
+    """Frame error rate of noncoherently detected binary FSK: a frame of ``frame_bits``
+    information bits is lost unless every bit is right.
+
+    ``Eb/N0 = SNR * bandwidth_hz / bit_rate_bps`` (the signal's energy per information bit
+    over the noise density, with ``SNR`` the signal over the noise in ``bandwidth_hz``), the bit
+    error rate ``Pb = exp(-Eb/(2 N0)) / 2`` (Proakis and Salehi, *Digital Communications*, 5th
+    ed., noncoherent binary orthogonal FSK in white Gaussian noise) and
+    ``FER = 1 - (1 - Pb)^frame_bits``. No coding gain and no fading: a coded modem decodes at a
+    lower SNR than this, a fading channel needs a higher one.
+
+    Examples
+    --------
+    >>> round(noncoherent_bfsk_fer(-6.0, 4160.0, 18 * 8 / 2.04, 144), 4)  # unetstack_fhbfsk
+    0.043
+    """
+    ebno = 10.0 ** (snr_db / 10.0) * bandwidth_hz / bit_rate_bps
+    pb = 0.5 * math.exp(-ebno / 2.0)
+    return 1.0 - (1.0 - pb) ** frame_bits
 
 
 @dataclass(frozen=True)
@@ -142,6 +182,22 @@ _BAND_PSK = "PSK, 5 kHz band (acomms.whoi.edu/micro-modem)"
 
 _FSK0_SNR = tuple(6.0 + 0.25 * i for i in range(17))
 
+_UNET_BLOG = "org-arl/unet-blog _posts/"
+_UNET_PHY1 = (_UNET_BLOG + "2020-12-06-converting-your-laptop-to-a-janus-modem-using-"
+              "unetaudio.md @ fb59729117d6: Unet audio's phy[1] (CONTROL) frameLength = 18, "
+              "frameDuration 2.04 s, dataRate 70.588234, preamble 480 samples at basebandRate "
+              "12000.0, fecList [ICONV2], FH-BFSK fmin 9520, fstep 160, hops 13")
+_UNET_BAND = (_UNET_BLOG + "2021-04-21-frequency-band-control-in-unetstack.md: the default "
+              "CONTROL channel of UnetStack-based modems is FH-BFSK; bandwidth ~ fstep x hops x "
+              "2 = 4160 Hz")
+_BFSK_PB = ("Proakis & Salehi, Digital Communications, 5th ed.: noncoherent binary FSK, Pb = "
+            "exp(-Eb/2N0)/2 (= MathWorks berawgn(5,'fsk',2,'noncoherent') = 0.1029, "
+            "uk.mathworks.com/help/comm/ref/fskdemod.html); frame of 144 bits lost on any bit "
+            "error, no coding gain")
+_UNET_BW_HZ = 160.0 * 13 * 2
+_UNET_RATE_BPS = 18 * 8 / 2.04  # phy[1].dataRate: 70.588 bit/s
+_UNET_SNR = tuple(-12.0 + 0.25 * i for i in range(49))
+
 MODEMS: dict[str, ModemPreset] = {m.name: m for m in (
     ModemPreset(
         "micromodem_fsk0", "WHOI Micro-Modem", "rate 0: FH-FSK, 80 bit/s, one 32-byte frame",
@@ -169,6 +225,14 @@ MODEMS: dict[str, ModemPreset] = {m.name: m for m in (
         fer_curve=((3.09699410930214, 1.0), (4.44256115246717, 0.135),
                    (6.01504558096942, 0.0)),
         sources=(_GOBY, _FDP, _WHOI, _FER.format(N=5)), band=_BAND_PSK),
+    ModemPreset(
+        "unetstack_fhbfsk", "UnetStack (Subnero)",
+        "CONTROL channel: FH-BFSK, one 18-byte frame in 2.04 s (Unet audio's defaults)",
+        byte_rate=18 / 2.0, preamble_s=480 / 12000.0, frame_bytes=18, frames_per_packet=1,
+        fer_curve=tuple((s, round(noncoherent_bfsk_fer(s, _UNET_BW_HZ, _UNET_RATE_BPS, 144), 6))
+                        for s in _UNET_SNR),
+        sources=(_UNET_PHY1, _UNET_BAND, _BFSK_PB),
+        band="FH-BFSK, 13 hops x 2 tones x 160 Hz from 9.52 kHz: 4.16 kHz (Unet audio)"),
 )}
 """Every preset by name (``comms.modem``)."""
 

@@ -11,7 +11,7 @@ from typer.testing import CliRunner
 
 import acomms_sim
 from acomms_sim.cli.app import _register, app
-from acomms_sim.link.modems import MODEMS, umodem_fh_fsk_per
+from acomms_sim.link.modems import MODEMS, noncoherent_bfsk_fer, umodem_fh_fsk_per
 from acomms_sim.scenario.schema import Scenario
 
 
@@ -101,6 +101,60 @@ def test_frame_error_rate_follows_the_curve_at_the_link_snr():
     fer = 0.135 * (6.01504558096942 - snr) / (6.01504558096942 - 4.44256115246717)
     ok = np.mean([r.outcome == "delivered" for r in rxs])
     assert abs(ok - (1 - fer)) < 4 * math.sqrt(fer * (1 - fer) / len(rxs))
+
+
+def test_noncoherent_bfsk_frame_error_rate_by_hand():
+    # Pb = exp(-Eb/2N0) / 2; with B = Rb and one bit, Eb/N0 = SNR: at 5 dB, 0.5 exp(-3.1623/2)
+    # = 0.1029, MathWorks berawgn(5, 'fsk', 2, 'noncoherent') (its fskdemod example)
+    assert noncoherent_bfsk_fer(5.0, 1.0, 1.0, 1) == pytest.approx(0.1029, abs=5e-5)
+    # UnetStack's CONTROL frame: 18 bytes = 144 bits in 2.04 s (70.588 bit/s) over 4160 Hz:
+    # Eb/N0 = SNR x 4160 / 70.588 = SNR x 58.93 (+17.70 dB).
+    rb = 144 / 2.04
+    # -6 dB: Eb/N0 = 0.25119 x 58.93 = 14.803; Pb = 0.5 exp(-7.4017) = 3.051e-4;
+    # FER = 1 - (1 - 3.051e-4)^144 = 0.0430
+    assert noncoherent_bfsk_fer(-6.0, 4160.0, rb, 144) == pytest.approx(0.0430, abs=5e-5)
+    # -8 dB: Eb/N0 = 0.15849 x 58.93 = 9.340; Pb = 0.5 exp(-4.670) = 4.685e-3;
+    # FER = 1 - (1 - 4.685e-3)^144 = 1 - exp(144 ln 0.995315) = 0.4915
+    assert noncoherent_bfsk_fer(-8.0, 4160.0, rb, 144) == pytest.approx(0.4915, abs=5e-4)
+    # -10 dB: Eb/N0 = 5.893, Pb = 0.02626, FER = 1 - 0.97374^144 = 0.978
+    assert noncoherent_bfsk_fer(-10.0, 4160.0, rb, 144) == pytest.approx(0.978, abs=5e-4)
+
+
+def test_unetstack_fhbfsk_preset_is_unet_audios_control_channel():
+    # Unet audio's phy[1] (org-arl/unet-blog, 2020-12-06): frameLength 18, frameDuration 2.04 s,
+    # dataRate 70.588234 bit/s, a 480-sample preamble at the 12 kHz baseband rate (0.04 s):
+    # 18 bytes in 2.04 - 0.04 = 2.0 s is 9 bytes/s of data.
+    m = MODEMS["unetstack_fhbfsk"]
+    assert (m.frame_bytes, m.frames_per_packet, m.byte_rate) == (18, 1, 9.0)
+    assert m.preamble_s == pytest.approx(0.04)
+    assert m.packet_airtime_s == pytest.approx(2.04)
+    assert m.burst_rate_bps == pytest.approx(70.588234, abs=5e-6)  # printed as a float32
+    curve = dict(m.fer_curve)
+    assert curve[-6.0] == pytest.approx(0.0430, abs=5e-5)
+    assert curve[-8.0] == pytest.approx(0.4915, abs=5e-4)
+    assert curve[0.0] == 0.0 and curve[-12.0] > 0.9999
+    assert any("unet-blog" in src for src in m.sources)
+    assert any("Proakis" in src for src in m.sources)
+
+
+def test_unetstack_fhbfsk_on_air_and_its_frame_errors():
+    # the 11-byte compact message in one 18-byte frame: 18 / 9 + 0.04 = 2.04 s on air; at a
+    # source level giving an SNR near -7 dB (17.32 m apart, TL 18.7 dB, noise 75.5 dB in the
+    # default 5 kHz band at 25 kHz: SL 87.2 dB) the delivered share follows 1 - FER(SNR)
+    s = _scenario({"modem": "unetstack_fhbfsk", "collisions": False, "half_duplex": False,
+                   "broadcast_period": 2.5, "phy": {"source_level_db": 87.2}},
+                  duration=3000.0)
+    res = acomms_sim.run(s)
+    tx = res._memory.txs[0]
+    assert tx.bytes == 18 and tx.t_end - tx.t == pytest.approx(2.04)
+    rxs = res._memory.rxs
+    snr = rxs[0].snr_db
+    assert snr == pytest.approx(-7.0, abs=0.2)
+    fer = noncoherent_bfsk_fer(snr, 4160.0, 144 / 2.04, 144)  # the tabulated curve, 0.25 dB
+    tab = float(np.interp(snr, *zip(*MODEMS["unetstack_fhbfsk"].fer_curve, strict=True)))
+    assert tab == pytest.approx(fer, abs=0.01)
+    ok = np.mean([r.outcome == "delivered" for r in rxs])
+    assert abs(ok - (1 - tab)) < 4 * math.sqrt(tab * (1 - tab) / len(rxs))
 
 
 def test_trace_lines_carry_frames(tmp_path):
