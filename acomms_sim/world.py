@@ -183,6 +183,8 @@ class World:
             self.clock_events += 1
             self.env.run(until=t)
             self.clock_events += 1
+        if self.channel is not None:
+            self.channel.flush(t)  # the receptions that ended before t and wait to be traced
         for tick in self.tickers:
             tick()
 
@@ -195,6 +197,8 @@ class World:
     def drain(self) -> None:
         """After the end: resolve every packet still on air (so each tx has all its rx)."""
         self.env.run()
+        if self.channel is not None:
+            self.channel.flush()
 
     def run(self, *, on_progress: Callable[[float], None] | None = None,
             should_stop: Callable[[], bool] | None = None, chunk_s: float = 1.0,
@@ -246,6 +250,8 @@ class World:
         finally:
             _loop.depth -= 1
         if interrupted:
+            if self.channel is not None:
+                self.channel.flush(env.now)
             for tick in self.tickers:
                 tick()
         return RunStats(time.perf_counter() - wall0, min(env.now, self.duration),

@@ -3,7 +3,7 @@
 Run (never in the project's venv; ns-3 lives in its own, see benchmarks/README.md):
 ``/work/ns3venv/bin/python benchmarks/ns3_aloha_ring.py [--repeat 5] [--duration 1000]
 [--seed 1 | --phases acomms | --phases 0.1,0.2,...] [--per default|common]
-[--trace none|ascii|both] [--nodes 8] [--radius 10] [--fc-khz 25] [--band-khz 5]``
+[--trace none|ascii|both] [--nodes 8] [--radius 10] [--fc-khz 25] [--band-khz 5] [--json]``
 
 ``--cases FILE.json`` runs, untimed, every case of a JSON list ``[{"nodes": N, "radius": R,
 "phases": [...], "duration": S, "fc_khz": F, "band_khz": B}, ...]`` and prints one JSON line
@@ -57,6 +57,7 @@ from __future__ import annotations
 
 import argparse
 import importlib.metadata
+import json
 import math
 import os
 import platform
@@ -216,15 +217,15 @@ def build(ns: Any, phases: list[float], duration: float, per_model: str, seed: i
 
 
 def once(ns: Any, phases: list[float], duration: float, per_model: str, seed: int,
-         ascii_path: str | None, **geometry: float) -> tuple[dict[str, int], float]:
+         ascii_path: str | None, **geometry: float) -> tuple[dict[str, int], float, float]:
     keep = build(ns, phases, duration, per_model, seed, **geometry)
     stream = None
     if ascii_path is not None:
         stream = ns.cppyy.gbl.std.ofstream(ascii_path)
         keep[0].EnableAsciiAll(stream)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     ns.Simulator.Run()
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     c = ns.cppyy.gbl.aloha_ring_bench.counts()
     out = {"tx": int(c.tx), "arrivals": int(c.arrivals), "rx_ok": int(c.rxOk),
            "rx_error": int(c.rxError), "frame_bytes": int(c.frameBytes)}
@@ -232,7 +233,7 @@ def once(ns: Any, phases: list[float], duration: float, per_model: str, seed: in
     if stream is not None:
         stream.close()
     del keep
-    return out, wall
+    return out, wall, cpu
 
 
 def ns3_version() -> str:
@@ -242,8 +243,12 @@ def ns3_version() -> str:
         return "unknown"
 
 
-def report(label: str, counts: dict[str, int], walls: list[float]) -> None:
+def report(label: str, counts: dict[str, int], walls: list[float], as_json: bool = False,
+           cpus: list[float] | None = None) -> None:
     n = counts["arrivals"]
+    if as_json:  # for benchmarks/bench_link.py --ns3, which prints the ratio
+        print(json.dumps({"case": label, "receptions": n, "walls": walls, "cpus": cpus}),
+              flush=True)
     best, median = min(walls), statistics.median(walls)
     print(f"{label:14s} receptions {n:7d}  wall best {best:.4f} s  median {median:.4f} s"
           f"  -> {n / best:,.0f} receptions/s (best), {n / median:,.0f} (median)")
@@ -262,30 +267,30 @@ def parse_phases(text: str | None, seed: int, n: int = N_NODES) -> list[float]:
 
 def run_cases(ns: Any, path: str, per_model: str, seed: int) -> None:
     """One untimed run per case of the JSON list in ``path``; a JSON line of counts each."""
-    import json
-
     with open(path, encoding="utf-8") as f:
         cases = json.load(f)
     for case in cases:
         geometry = {"radius": float(case["radius"]), "fc_khz": float(case.get("fc_khz", 22.0)),
                     "band_khz": float(case.get("band_khz", 4.0))}
-        counts, _ = once(ns, [float(p) for p in case["phases"]], float(case["duration"]),
+        counts, _, _ = once(ns, [float(p) for p in case["phases"]], float(case["duration"]),
                          per_model, seed, None, **geometry)
         print(json.dumps({**case, **counts}), flush=True)
 
 
 def run_case(ns: Any, label: str, args: argparse.Namespace, phases: list[float],
              ascii_path: str | None) -> None:
-    walls = []
+    walls, cpus = [], []
     counts: dict[str, int] = {}
     for _ in range(args.repeat):
-        counts, wall = once(ns, phases, args.duration, args.per, args.seed, ascii_path,
-                            radius=args.radius, fc_khz=args.fc_khz, band_khz=args.band_khz)
+        counts, wall, cpu = once(ns, phases, args.duration, args.per, args.seed, ascii_path,
+                                 radius=args.radius, fc_khz=args.fc_khz,
+                                 band_khz=args.band_khz)
         walls.append(wall)
+        cpus.append(cpu)
     if counts["frame_bytes"] != FRAME_BYTES:
         print(f"warning: frames are {counts['frame_bytes']} bytes on air, not {FRAME_BYTES}",
               file=sys.stderr)
-    report(label, counts, walls)
+    report(label, counts, walls, args.json, cpus)
     lost = counts["arrivals"] - counts["rx_ok"] - counts["rx_error"]
     print(f"{'':14s} tx {counts['tx']} ({counts['frame_bytes']} B, "
           f"{counts['frame_bytes'] * 8 / RATE_BPS:.3f} s on air)  RxOk {counts['rx_ok']}"
@@ -313,6 +318,8 @@ def main() -> None:
     ap.add_argument("--radius", type=float, default=RADIUS_M, help="ring radius (m)")
     ap.add_argument("--fc-khz", type=float, default=25.0, help="carrier (kHz)")
     ap.add_argument("--band-khz", type=float, default=5.0, help="bandwidth (kHz)")
+    ap.add_argument("--json", action="store_true",
+                    help="also print a JSON line per case: receptions and every run's wall time")
     ap.add_argument("--cases", default=None,
                     help="a JSON list of cases to run untimed, one JSON line of counts each")
     args = ap.parse_args()
@@ -343,11 +350,13 @@ def main() -> None:
                 "--radius", repr(args.radius), "--fc-khz", repr(args.fc_khz),
                 "--band-khz", repr(args.band_khz),
                 "--phases", ",".join(repr(p) for p in phases), "--trace", "ascii"]
+        if args.json:
+            argv.append("--json")
         sys.stdout.flush()
         proc = subprocess.run([sys.executable, os.path.abspath(__file__), *argv],
                               capture_output=True, text=True, check=False)
         sys.stdout.write("".join(line + "\n" for line in proc.stdout.splitlines()
-                                 if line.startswith(" ") or line.startswith("ascii")))
+                                 if line.startswith((" ", "ascii", "{"))))
         if proc.returncode != 0:
             sys.stderr.write(proc.stderr)
             raise SystemExit(proc.returncode)

@@ -39,19 +39,22 @@ from __future__ import annotations
 
 import math
 import typing
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
+from heapq import heappop, heappush
 from typing import TYPE_CHECKING
 
 import numpy as np
 import simpy
 
 from acomms_sim.link.clocks import Clock, owtt_range_m
-from acomms_sim.link.hooks import TraceHooks
-from acomms_sim.link.loss.base import NO_LOSS, PHYSICAL_CAUSES, LossModel, NoLoss
+from acomms_sim.link.hooks import TraceHooks, emit_fields
+from acomms_sim.link.loss.base import PHYSICAL_CAUSES, LossModel, NoLoss
 from acomms_sim.link.loss.schedule import DropoutSchedule
 from acomms_sim.link.loss.snr import LinkBudget
 from acomms_sim.link.modems import FrameErrors
 from acomms_sim.link.packet import Encoding, Packet, PositionMessage
+from acomms_sim.link.propagation.base import Propagation
+from acomms_sim.link.propagation.constant_speed import ConstantSpeedPropagation, ThorpPropagation
 from acomms_sim.link.ranging import RANGING_KINDS, RangeNoise, RangeReceiver, TwoWayRanging
 from acomms_sim.link.records import RxRecord, TxRecord
 
@@ -62,39 +65,50 @@ Position = tuple[float, float, float]
 Receiver = Callable[[Packet, PositionMessage, RxRecord], None]
 Tap = Callable[[Packet, RxRecord], None]
 
+Fanout = tuple[str, LossModel | None, tuple[float, float, float] | None, list["Reception"]]
+"""Per receiver of a sender: its id, its link's loss model (None: no loss, the call is
+skipped), (distance, delay, level) if both ends are static, and its receptions on air."""
+
 COLLISION_MODES = ("none", "all", "sinr", "lock_on")
 _UNHEARD = PHYSICAL_CAUSES | {"rx_dropout", "link_down"}
 """Causes that leave no energy at the receiver: such receptions interfere with nothing."""
 
 
 class Reception:
-    """One packet's arrival at one receiver, from first to last bit."""
+    """One packet's arrival at one receiver, from first to last bit.
 
-    __slots__ = ("cause", "collided", "dist", "dst", "half_duplex", "killed", "lock_cause",
-                 "locked", "overlaps", "packet", "power_db", "present", "snr_db", "src", "t_end",
-                 "t_start")
+    The flags that most receptions never change are class attributes until one is set, so
+    making a reception (once per receiver per packet) sets only what differs.
+    """
+
+    # marked while admitted: overlap with another reception, with the receiver's transmission
+    collided = False
+    half_duplex = False
+    overlaps: list[Reception] = []  # noqa: RUF012 (read-only here; set per instance to add)
+    """SINR collisions: the receptions that overlap this one (a list of its own once any)."""
+    # lock_on: did the receiver lock on to it, was the lock killed by the receiver's own
+    # transmission, and if it was never locked, why
+    locked = False
+    killed = False
+    lock_cause: str | None = None
+    seq = 0
+    """Its last bit's place among the channel's events (equal times keep this order)."""
+    # what the link's loss model and the dropout schedule said (set when they said anything)
+    cause: str | None = None
+    snr_db: float | None = None
+    present = True
+    """False if lost to a cause that leaves no energy at the receiver (``_UNHEARD``)."""
 
     def __init__(self, packet: Packet, src: str, dst: str, t_start: float, t_end: float,
-                 dist: float, cause: str | None, snr_db: float | None, present: bool,
-                 power_db: float) -> None:
+                 dist: float, delay: float, power_db: float) -> None:
         self.packet = packet
         self.src = src
         self.dst = dst
         self.t_start = t_start
         self.t_end = t_end
         self.dist = dist
-        self.cause = cause
-        self.snr_db = snr_db
-        self.present = present
+        self.delay = delay
         self.power_db = power_db
-        self.collided = False
-        self.half_duplex = False
-        self.overlaps: list[Reception] = []
-        # lock_on: did the receiver lock on to it, was the lock killed by the receiver's own
-        # transmission, and if it was never locked, why
-        self.locked = False
-        self.killed = False
-        self.lock_cause: str | None = None
 
 
 class Channel:
@@ -108,7 +122,8 @@ class Channel:
     position_of : callable
         ``position_of(node_id) -> (x, y, z)`` at the current simulation time.
     sound_speed : float
-        m/s.
+        m/s, for a channel built without ``propagation`` (then straight rays at this speed
+        with the budget's path-loss law and spreading).
     losses : dict
         ``(src, dst) -> LossModel`` for every directed link.
     schedule : DropoutSchedule
@@ -116,7 +131,7 @@ class Channel:
     collisions : {"none", "all", "sinr", "lock_on"}
     half_duplex : bool
     budget : LinkBudget
-        Source level, path loss and noise used for SINR (``collisions: sinr`` and ``lock_on``).
+        Source level, frequency and noise used for SINR (``collisions: sinr`` and ``lock_on``).
     sinr_threshold_db : float
         The PER threshold: a reception whose SINR falls below it is lost.
     rx_threshold_db : float
@@ -138,6 +153,26 @@ class Channel:
         m^2: Gaussian noise added to each decoded position value.
     rng : numpy.random.Generator
         The channel's stream (payload noise).
+    propagation : Propagation, optional
+        The water's delays and path loss (``link/propagation/``), as ns-3's ``UanChannel``
+        takes a ``UanPropModel``: ``delay_s(a, b)`` puts each first bit on its way,
+        ``path_loss_db(a, b, f)`` sets the received level ``SL - TL`` that SINR and carrier
+        sense use. Default: ``ConstantSpeedPropagation(sound_speed, budget.spreading,
+        budget.path_loss_db)``.
+    static : iterable of str
+        Nodes that never move (unless ``place`` moves them): the distance, delay and level
+        between two of them are computed once.
+
+    Notes
+    -----
+    Event handling. A reception's fate is settled once its last bit has arrived, and depends
+    only on what reached its receiver before then, so a reception at a node with nobody
+    listening there (no ``receivers`` or ``taps`` entry) needs no SimPy event of its own: it
+    waits in the channel's agenda, ordered by (time, order of creation) as SimPy orders its
+    events, and is resolved and traced as soon as anything later happens that could be seen
+    (a transmission, a drop, an event at a listening node, or the end of a stretch of
+    ``World.advance_to``). The trace is the one one event per reception gives; a reception
+    at a listening node keeps its own event, so the listener is called at its last bit.
     """
 
     def __init__(self, env: simpy.Environment, nodes: list[str],
@@ -149,19 +184,22 @@ class Channel:
                  rng: np.random.Generator | None = None, rx_threshold_db: float = 10.0,
                  sense_levels: bool = False, frame_errors: FrameErrors | None = None,
                  clocks: dict[str, Clock] | None = None,
-                 range_noise: RangeNoise | None = None) -> None:
+                 range_noise: RangeNoise | None = None,
+                 propagation: Propagation | None = None, static: Iterable[str] = ()) -> None:
         if collisions not in COLLISION_MODES:
             raise ValueError(f"collisions must be one of {COLLISION_MODES}, got {collisions!r}")
         self.env = env
         self.nodes = list(nodes)
         self.position_of = position_of
-        self.sound_speed = sound_speed
         self.losses = losses
         self.schedule = schedule
         self.hooks = hooks
         self.collisions = collisions
         self.half_duplex = half_duplex
         self.budget = budget or LinkBudget()
+        self.propagation: Propagation = propagation or ConstantSpeedPropagation(
+            sound_speed, self.budget.spreading, self.budget.path_loss_db)
+        self.sound_speed = self.propagation.sound_speed
         self.sinr_threshold_db = sinr_threshold_db
         self.rx_threshold_db = rx_threshold_db
         self.frame_errors = frame_errors
@@ -172,6 +210,8 @@ class Channel:
         self.range_receivers: dict[str, RangeReceiver] = {}
         """Per node: gets every range it measures (``estimation.use_ranges``)."""
         self.sense_levels = sense_levels or frame_errors is not None
+        self._levels = collisions in ("sinr", "lock_on") or self.sense_levels
+        self._plain = collisions in ("all", "none") and frame_errors is None and clocks is None
         self._noise_db = self.budget.noise_db
         self._noise_lin = 10.0 ** (self._noise_db / 10.0)
         self._locked: dict[str, Reception | None] = dict.fromkeys(self.nodes)
@@ -186,14 +226,49 @@ class Channel:
         self._placed: dict[str, Position] = {}
         self._active: dict[str, list[Reception]] = {n: [] for n in self.nodes}
         self._last_tx: dict[str, tuple[float, float]] = {}
-        self._max_airtime = 0.0
         self.receptions_resolved = 0
-        # per sender: its receivers and their links' loss models (None: no loss, skip the call)
-        self._fanout = {src: [(dst, None if isinstance(losses[(src, dst)], NoLoss)
-                               else losses[(src, dst)]) for dst in self.nodes if dst != src]
-                        for src in self.nodes}
+        self._static = set(static)
+        self._everyone = frozenset(self.nodes)
+        # per sender: its receivers, their links' loss models (None: no loss, skip the call)
+        # and, between two static nodes, (distance, delay, level) once computed
+        self._fanout: dict[str, list[Fanout]] = {}
+        # (time, seq, reception, first bit?): events of receptions nobody listens to
+        self._agenda: list[tuple[float, int, Reception, bool]] = []
+        self._seq = 0
         self._tx_hooks = hooks.on_tx
         self._rx_hooks = hooks.on_rx
+        self._rx_fields = hooks.on_rx_fields
+        hooks.on_drop.insert(0, self._before_drop)
+
+    def _measure(self, a: Position, b: Position) -> tuple[float, float, float]:
+        """Distance (m), delay (s) and received level (dB re uPa; 0 unless needed) from a to b."""
+        prop = self.propagation
+        dist = math.dist(a, b)
+        if type(prop) in (ConstantSpeedPropagation, ThorpPropagation):
+            # the same numbers as delay_s and path_loss_db, without measuring three times
+            straight = typing.cast(ConstantSpeedPropagation, prop)
+            delay = dist / straight.sound_speed
+            level = (self.budget.source_level_db - straight.law(
+                dist, self.budget.frequency_khz, straight.spreading)) if self._levels else 0.0
+        else:
+            delay = prop.delay_s(a, b)
+            level = (self.budget.source_level_db - prop.path_loss_db(
+                a, b, self.budget.frequency_khz)) if self._levels else 0.0
+        return dist, delay, level
+
+    def _fanout_of(self, src: str) -> list[Fanout]:
+        losses, static, position_of = self.losses, self._static, self.position_of
+        table = []
+        for dst in self.nodes:
+            if dst == src:
+                continue
+            loss = losses[(src, dst)]
+            link = (self._measure(position_of(src), position_of(dst))
+                    if src in static and dst in static else None)
+            table.append((dst, None if isinstance(loss, NoLoss) else loss, link,
+                          self._active[dst]))
+        self._fanout[src] = table
+        return table
 
     def place(self, node: str, position: Position) -> None:
         """Put ``node`` at ``position`` from now on, overriding ``position_of`` for it (an
@@ -210,21 +285,67 @@ class Channel:
 
             self.position_of = position_of
         self._placed[node] = (float(position[0]), float(position[1]), float(position[2]))
+        self._static.discard(node)
+        self._fanout.clear()
+
+    # -- the agenda ------------------------------------------------------------------------
+    def _run_agenda(self, t: float, seq: int) -> None:
+        """Handle, in order, the agenda's events before ``(t, seq)``."""
+        agenda = self._agenda
+        resolve = self._resolve
+        plain = self._plain and self.ranging is None
+        hooks = self._rx_hooks
+        fields = self._rx_fields
+        while agenda and (agenda[0][0] < t or (agenda[0][0] == t and agenda[0][1] < seq)):
+            t_evt, _, rec, first_bit = heappop(agenda)
+            if first_bit:
+                self._first_bit(rec, t_evt)
+            elif plain:
+                # _resolve's first case, inline: most receptions in a comms-only run (the
+                # agenda holds only receptions at nodes nobody listens to, so nothing more)
+                cause = rec.cause
+                if rec.present:
+                    if rec.half_duplex:
+                        cause = "half_duplex"
+                    elif rec.collided:
+                        cause = "collision"
+                self.receptions_resolved += 1
+                outcome = "lost" if cause else "delivered"
+                for hook in fields:
+                    hook(t_evt, rec.packet.id, rec.src, rec.dst, rec.t_start, rec.dist,
+                         rec.delay, outcome, cause, rec.snr_db)
+                if hooks:
+                    record = RxRecord(t_evt, rec.packet.id, rec.src, rec.dst, rec.t_start,
+                                      rec.dist, rec.delay, outcome, cause, rec.snr_db)
+                    for hook in hooks:
+                        hook(record)
+            else:
+                resolve(rec, t_evt)
+
+    def flush(self, until: float = math.inf) -> None:
+        """Resolve and trace every reception whose last bit arrived before ``until`` (s) and is
+        still waiting: call it once the simulation has run up to ``until`` (``World`` does)."""
+        self._run_agenda(until, 0)
+
+    def _before_drop(self, record: object) -> None:
+        self._run_agenda(self.env.now, 0)
 
     # -- transmit side ---------------------------------------------------------------------
     def transmit(self, modem: Modem, packet: Packet, t0: float, t1: float) -> None:
         """Put ``packet`` on air from ``modem``'s node over ``[t0, t1]``."""
+        agenda = self._agenda
+        if agenda and agenda[0][0] < t0:
+            self._run_agenda(t0, 0)
         src = modem.node_id
         tx = TxRecord(t0, packet.id, src, packet.bytes_on_air, t1, packet.kind, packet.t_gen)
         for hook in self._tx_hooks:
             hook(tx)
         airtime = t1 - t0
-        if airtime > self._max_airtime:
-            self._max_airtime = airtime
         half_duplex = self.half_duplex
         lock_on = self.collisions == "lock_on"
+        last_tx = self._last_tx
         if half_duplex:
-            self._last_tx[src] = (t0, t1)
+            last_tx[src] = (t0, t1)
             for r in self._active[src]:
                 if r.t_start < t1 and t0 < r.t_end:
                     r.half_duplex = True
@@ -234,49 +355,77 @@ class Channel:
                     held.killed = True
                     self._locked[src] = None
         position_of = self.position_of
-        p_src = position_of(src)
-        c = self.sound_speed
+        p_src = None
         schedule = self.schedule
+        blocked = bool(schedule)  # any dropout window at all (the check is per reception)
         sinr = self.collisions in ("sinr", "lock_on") or self.sense_levels
         collide = self.collisions in ("all", "sinr")
-        horizon = t0 - self._max_airtime
+        # a reception that ended before now overlaps nothing from now on, and no pending
+        # first bit is earlier than now: it can leave its receiver's list
+        horizon = t0
         timeout = self.env.timeout
         on_last_bit = self._on_last_bit
-        for dst, loss in self._fanout[src]:
-            dist = math.dist(p_src, position_of(dst))
-            t_start = t0 + dist / c
+        # a node listens if something is called at its receptions' last bits (two-way ranging
+        # answers pings then, at any node)
+        listening = (self._everyone if self.ranging is not None else
+                     self.receivers.keys() | self.taps.keys() | self.range_receivers.keys())
+        seq = self._seq
+        fanout = self._fanout.get(src) or self._fanout_of(src)
+        for dst, loss, link, active in fanout:
+            if link is None:
+                if p_src is None:
+                    p_src = position_of(src)
+                link = self._measure(p_src, position_of(dst))
+            dist, delay, level = link
+            t_start = t0 + delay
             t_end = t_start + airtime
-            verdict = loss.evaluate(dist) if loss is not None else NO_LOSS
-            cause = verdict.cause
-            if schedule:
-                if schedule.rx_blocked(dst, t_start, t_end):
-                    cause = "rx_dropout"
-                elif schedule.link_blocked(src, dst, t_start, t_end):
-                    cause = "link_down"
-            present = cause is None or cause not in _UNHEARD
-            rec = Reception(packet, src, dst, t_start, t_end, dist, cause, verdict.snr_db,
-                            present, self.budget.received_level_db(dist) if sinr else 0.0)
-            if present:
+            rec = Reception(packet, src, dst, t_start, t_end, dist, delay, level)
+            if loss is not None or blocked:
+                cause = snr_db = None
+                if loss is not None:
+                    verdict = loss.evaluate(dist)
+                    cause, snr_db = verdict.cause, verdict.snr_db
+                if blocked:
+                    if schedule.rx_blocked(dst, t_start, t_end):
+                        cause = "rx_dropout"
+                    elif schedule.link_blocked(src, dst, t_start, t_end):
+                        cause = "link_down"
+                rec.cause, rec.snr_db = cause, snr_db
+                rec.present = cause is None or cause not in _UNHEARD
+            if rec.present:
                 # Register the reception at its receiver, marking overlaps as they appear:
                 # every overlapping pair is seen when the later of the two is admitted.
                 if half_duplex:
-                    last = self._last_tx.get(dst)
+                    last = last_tx.get(dst)
                     if last is not None and last[0] < t_end and t_start < last[1]:
                         rec.half_duplex = True
-                active = self._active[dst]
-                if active and active[0].t_end < horizon:
-                    active[:] = [r for r in active if r.t_end >= horizon]
+                while active and active[0].t_end < horizon:
+                    del active[0]  # nearly in order of ending: what is left over is harmless
                 if collide:
                     for other in active:
                         if other.t_start < t_end and t_start < other.t_end:
                             other.collided = rec.collided = True
                             if sinr:
-                                other.overlaps.append(rec)
-                                rec.overlaps.append(other)
+                                if other.overlaps:
+                                    other.overlaps.append(rec)
+                                else:
+                                    other.overlaps = [rec]
+                                if rec.overlaps:
+                                    rec.overlaps.append(other)
+                                else:
+                                    rec.overlaps = [other]
                 active.append(rec)
                 if lock_on:
-                    timeout(t_start - t0, rec).callbacks.append(self._on_first_bit)
-            timeout(t_end - t0, rec).callbacks.append(on_last_bit)
+                    seq += 1
+                    heappush(agenda, (t0 + (t_start - t0), seq, rec, True))
+            seq += 1
+            if dst in listening:
+                rec.seq = seq
+                timeout(t_end - t0, rec).callbacks.append(on_last_bit)
+            else:
+                # the time SimPy would give its event: now + (t_end - now)
+                heappush(agenda, (t0 + (t_end - t0), seq, rec, False))
+        self._seq = seq
 
     # -- receive side ----------------------------------------------------------------------
     def _min_sinr_db(self, rec: Reception) -> float:
@@ -296,10 +445,9 @@ class Channel:
         return sum(10.0 ** (o.power_db / 10.0) for o in self._active[dst]
                    if o.t_start <= now < o.t_end and o not in exclude)
 
-    def _on_first_bit(self, event: simpy.Event) -> None:
+    def _first_bit(self, rec: Reception, now: float) -> None:
         """``lock_on``: an arrival's first bit (ns-3 ``UanPhyGen::StartRxPacket``)."""
-        rec = typing.cast(Reception, event.value)
-        dst, now = rec.dst, rec.t_start
+        dst = rec.dst
         held = self._locked[dst]
         if held is not None and held.t_end <= now:
             held = self._locked[dst] = None
@@ -335,30 +483,72 @@ class Channel:
         return last is not None and last[0] <= now < last[1]
 
     def _on_last_bit(self, event: simpy.Event) -> None:
-        self._resolve(typing.cast(Reception, event.value))
+        rec = typing.cast(Reception, event.value)
+        now = self.env.now
+        agenda = self._agenda
+        if agenda and agenda[0][0] <= now:
+            self._run_agenda(now, rec.seq)
+        self._resolve(rec, now)
 
-    def _resolve(self, rec: Reception) -> None:
+    def _resolve(self, rec: Reception, now: float) -> None:
+        cause = rec.cause
+        t_range: float | None = None
+        two_way = False
+        if self._plain and self.ranging is None:
+            # the protocol model (or none), no frames, no clocks, no ranging: the common case
+            if rec.present:
+                if rec.half_duplex:
+                    cause = "half_duplex"
+                elif rec.collided:
+                    cause = "collision"
+            record = RxRecord(now, rec.packet.id, rec.src, rec.dst, rec.t_start, rec.dist,
+                              rec.delay, "lost" if cause else "delivered", cause, rec.snr_db)
+        else:
+            record, t_range, two_way = self._record(rec, now)
+            cause = record.cause
+        self.receptions_resolved += 1
+        for hook in self._rx_hooks:
+            hook(record)
+        if self._rx_fields:
+            emit_fields(self._rx_fields, record)
+        if rec.overlaps:
+            rec.overlaps = []  # break reference cycles between overlapping receptions
+        if cause is None:
+            tap = self.taps.get(rec.dst)
+            if tap is not None:
+                tap(rec.packet, record)
+            receiver = self.receivers.get(rec.dst)
+            if receiver is not None and rec.packet.kind == PositionMessage.KIND:
+                receiver(rec.packet, self._decode(rec.packet), record)
+            if record.range_m is not None:
+                ranger = self.range_receivers.get(rec.dst)
+                if ranger is not None:
+                    ranger(rec.src, record.range_m, typing.cast(float, t_range), two_way)
+
+    def _record(self, rec: Reception, now: float) -> tuple[RxRecord, float | None, bool]:
+        """The fate of a reception under SINR or lock-on collisions, frame errors, clocks or
+        ranging; with the time a measured range is of, and whether it is two-way."""
         cause = rec.cause
         snr = rec.snr_db
-        if rec.present and self.collisions == "lock_on":
-            snr = rec.snr_db
-            if rec.locked:
-                if self._locked[rec.dst] is rec:
-                    self._locked[rec.dst] = None  # ns-3 UanPhyGen::RxEndEvent
-                if rec.killed:
-                    cause = "half_duplex"
-                elif (self.frame_errors is None
-                      and typing.cast(float, snr) < self.sinr_threshold_db):
-                    alone = rec.power_db - self._noise_db
-                    cause = "collision" if alone >= self.sinr_threshold_db else "snr"
-            else:
-                cause = rec.lock_cause
-            if cause is None:
-                cause = rec.cause  # a corruption (random_loss, burst_loss) of a clean decode
-        elif rec.present:
-            if rec.half_duplex:
+        collisions = self.collisions
+        if rec.present:
+            if collisions == "lock_on":
+                if rec.locked:
+                    if self._locked[rec.dst] is rec:
+                        self._locked[rec.dst] = None  # ns-3 UanPhyGen::RxEndEvent
+                    if rec.killed:
+                        cause = "half_duplex"
+                    elif (self.frame_errors is None
+                          and typing.cast(float, snr) < self.sinr_threshold_db):
+                        alone = rec.power_db - self._noise_db
+                        cause = "collision" if alone >= self.sinr_threshold_db else "snr"
+                else:
+                    cause = rec.lock_cause
+                if cause is None:
+                    cause = rec.cause  # a corruption (random_loss, burst_loss) of a clean decode
+            elif rec.half_duplex:
                 cause = "half_duplex"
-            elif self.collisions == "sinr":
+            elif collisions == "sinr":
                 alone = rec.power_db - self._noise_db
                 sinr = self._min_sinr_db(rec) if rec.overlaps else alone
                 snr = sinr
@@ -372,19 +562,19 @@ class Channel:
             frames = fe.frames(len(rec.packet.payload))
             frames_ok = 0
             if cause is None:
-                if self.collisions not in ("sinr", "lock_on"):
+                if collisions not in ("sinr", "lock_on"):
                     snr = rec.power_db - self._noise_db
                 frames_ok = fe.decode(typing.cast(float, snr), frames)
                 if frames_ok < frames:
-                    interfered = bool(rec.overlaps) if self.collisions == "sinr" else (
-                        rec.collided and self.collisions == "lock_on")
+                    interfered = bool(rec.overlaps) if collisions == "sinr" else (
+                        rec.collided and collisions == "lock_on")
                     cause = "collision" if interfered else "snr"
         range_m = t_range = None
         two_way = False
         clocks = self.clocks
         if clocks is not None and cause is None:
             # the sender's clock stamped the first bit leaving, the receiver's its arrival
-            t_tx = rec.t_start - rec.dist / self.sound_speed
+            t_tx = rec.t_start - rec.delay
             range_m = owtt_range_m(clocks[rec.src], clocks[rec.dst], t_tx, rec.t_start,
                                    self.sound_speed)
             if self.range_noise is not None:
@@ -396,24 +586,9 @@ class Channel:
             if measured is not None:  # a reply at its pinger: the two-way range
                 range_m, t_range = measured
                 two_way = True
-        record = RxRecord(self.env.now, rec.packet.id, rec.src, rec.dst, rec.t_start, rec.dist,
-                          rec.dist / self.sound_speed, "lost" if cause else "delivered", cause,
-                          snr, frames, frames_ok, range_m)
-        self.receptions_resolved += 1
-        for hook in self._rx_hooks:
-            hook(record)
-        rec.overlaps.clear()  # break reference cycles between overlapping receptions
-        if cause is None:
-            tap = self.taps.get(rec.dst)
-            if tap is not None:
-                tap(rec.packet, record)
-            receiver = self.receivers.get(rec.dst)
-            if receiver is not None and rec.packet.kind == PositionMessage.KIND:
-                receiver(rec.packet, self._decode(rec.packet), record)
-            if range_m is not None:
-                ranger = self.range_receivers.get(rec.dst)
-                if ranger is not None:
-                    ranger(rec.src, range_m, typing.cast(float, t_range), two_way)
+        return RxRecord(now, rec.packet.id, rec.src, rec.dst, rec.t_start, rec.dist, rec.delay,
+                        "lost" if cause else "delivered", cause, snr, frames, frames_ok,
+                        range_m), t_range, two_way
 
     def _decode(self, packet: Packet) -> PositionMessage:
         """What the receiver reads: the decoded payload, with Gaussian noise on x, y and z."""

@@ -1,14 +1,21 @@
 """Trace hooks: named points at the link layer's protocol boundaries that sinks subscribe to.
 
-Lives here: ``TraceHooks``, three lists of callables (tx, rx, drop), in the manner of ns-3's
-trace sources. Not here: any sink (``acomms_sim.trace.sinks``): the link layer never knows who
+Lives here: ``TraceHooks``, lists of callables (tx, rx, drop), in the manner of ns-3's trace
+sources. Not here: any sink (``acomms_sim.trace.sinks``): the link layer never knows who
 listens.
+
+A sink that has a method ``rx_fields(t, pkt, src, dst, t_start, dist_m, delay_s, outcome,
+cause, snr_db, frames=None, frames_ok=None, range_m=None)`` (the ``RxRecord`` fields, in
+order) is handed each reception's fields as arguments instead of an ``RxRecord``: when every
+rx subscriber takes fields, the channel builds no record for a reception nobody else needs
+(one per receiver per packet, the link layer's most frequent event).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 from acomms_sim.link.records import DropRecord, RxRecord, TxRecord
 
@@ -20,13 +27,23 @@ class TraceHooks:
     on_tx: list[Callable[[TxRecord], None]] = field(default_factory=list)
     on_rx: list[Callable[[RxRecord], None]] = field(default_factory=list)
     on_drop: list[Callable[[DropRecord], None]] = field(default_factory=list)
+    on_rx_fields: list[Callable[..., Any]] = field(default_factory=list)
+    """``rx_fields`` methods: called with a reception's fields instead of an ``RxRecord``."""
 
     def subscribe(self, sink: object) -> None:
-        """Attach every ``tx``/``rx``/``drop`` method that ``sink`` has."""
-        for name, hooks in (("tx", self.on_tx), ("rx", self.on_rx), ("drop", self.on_drop)):
+        """Attach every ``tx``/``rx``/``drop`` method that ``sink`` has (``rx_fields`` in place
+        of ``rx`` if it has both)."""
+        for name, hooks in (("tx", self.on_tx), ("drop", self.on_drop)):
             method = getattr(sink, name, None)
             if method is not None:
                 hooks.append(method)
+        fields = getattr(sink, "rx_fields", None)
+        if fields is not None:
+            self.on_rx_fields.append(fields)
+        else:
+            method = getattr(sink, "rx", None)
+            if method is not None:
+                self.on_rx.append(method)
 
     def tx(self, record: TxRecord) -> None:
         for h in self.on_tx:
@@ -35,7 +52,16 @@ class TraceHooks:
     def rx(self, record: RxRecord) -> None:
         for h in self.on_rx:
             h(record)
+        if self.on_rx_fields:
+            emit_fields(self.on_rx_fields, record)
 
     def drop(self, record: DropRecord) -> None:
         for h in self.on_drop:
             h(record)
+
+
+def emit_fields(hooks: list[Callable[..., Any]], r: RxRecord) -> None:
+    """Call each ``rx_fields`` hook with the fields of ``r``."""
+    for h in hooks:
+        h(r.t, r.pkt, r.src, r.dst, r.t_start, r.dist_m, r.delay_s, r.outcome, r.cause,
+          r.snr_db, r.frames, r.frames_ok, r.range_m)

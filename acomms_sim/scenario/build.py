@@ -44,6 +44,7 @@ from acomms_sim.link.packet import (
     PositionMessage,
     frame_payload,
 )
+from acomms_sim.link.propagation.constant_speed import ConstantSpeedPropagation
 from acomms_sim.link.propagation.noise import wenz_noise_psd_db
 from acomms_sim.link.propagation.thorp import thorp_path_loss_db
 from acomms_sim.link.ranging import RangeNoise, TwoWayRanging
@@ -99,6 +100,13 @@ def _plugin_model(kind: str, cfg: Any, *args: Any) -> Any:
     """A plug-in model built from its validated ``Params`` (the mapping's other keys)."""
     plugin = _named(kind, cfg.kind)
     return plugin(plugin.Params.model_validate(dict(cfg.model_extra or {})), *args)
+
+
+def propagation_of(c: Any) -> ConstantSpeedPropagation:
+    """The propagation model ``comms`` names: straight rays at ``comms.sound_speed``, path
+    loss by ``comms.phy.path_loss`` (a built-in law or a plug-in) with ``comms.phy.spreading``."""
+    return ConstantSpeedPropagation(sound_speed_of(c.sound_speed), c.phy.spreading,
+                                    _named("path_loss", c.phy.path_loss))
 
 
 PATH_LOSS: dict[str, Callable[[float, float, float], float]] = {"thorp": thorp_path_loss_db}
@@ -428,7 +436,8 @@ def build_world(s: Scenario, *, env: CountingEnvironment | None = None,
             world.streams.get("frames")),
         clocks=clocks,
         range_noise=None if c.ranging.travel_time_std_s == 0 else RangeNoise(
-            c.ranging.travel_time_std_s, world.streams.get("ranging/noise")))
+            c.ranging.travel_time_std_s, world.streams.get("ranging/noise")),
+        propagation=propagation_of(c), static=[n for n in ids if n not in moving])
     world.channel = channel
     mac_context = MacContext(
         ids, channel, world.streams,

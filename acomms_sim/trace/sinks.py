@@ -59,6 +59,8 @@ class JsonlSink:
         self._flush_every = flush_every_s
         self._last_flush = time.monotonic()
         self._names: dict[str, str] = {}
+        self._links: dict[tuple[str, str, float, float], tuple[str, str]] = {}
+        self._fates: dict[tuple[str, str | None], str] = {}
         self._buf: list[str] = []
         # Strict JSON: a header value that is not finite is written as null.
         self._fh.write(dumps_strict({"schema": SCHEMA, **header}) + "\n")
@@ -106,24 +108,44 @@ class JsonlSink:
                     f'"t_gen": {_f(r.t_gen)}}}\n')
 
     def rx(self, r: RxRecord) -> None:
-        cause = "null" if r.cause is None else f'"{r.cause}"'
-        snr = "null" if r.snr_db is None else _f(r.snr_db)
-        names = self._names
-        src = names.get(r.src) or self._n(r.src)
-        dst = names.get(r.dst) or self._n(r.dst)
-        t, t_start, dist_m, delay_s = r.t, r.t_start, r.dist_m, r.delay_s
-        check = t + t_start + dist_m + delay_s
-        if check - check != 0.0:  # some value is NaN or infinite (rare): JSON has no such thing
-            raw = (_Raw(_f(v)) for v in (t, t_start, dist_m, delay_s))
-            t, t_start, dist_m, delay_s = raw  # type: ignore[assignment]
-        # The four are Python floats from the channel: repr is exact JSON (strict: never NaN).
-        self._write(f'{{"t": {t!r}, "ev": "rx", "pkt": {r.pkt}, "src": {src}, '
-                    f'"dst": {dst}, "t_start": {t_start!r}, '
-                    f'"dist_m": {dist_m!r}, "delay_s": {delay_s!r}, '
-                    f'"outcome": "{r.outcome}", "cause": {cause}, "snr_db": {snr}'
-                    + ('' if r.frames is None else
-                       f', "frames": {r.frames}, "frames_ok": {r.frames_ok}')
-                    + ('}\n' if r.range_m is None else f', "range_m": {_f(r.range_m)}}}\n'))
+        self.rx_fields(r.t, r.pkt, r.src, r.dst, r.t_start, r.dist_m, r.delay_s, r.outcome,
+                       r.cause, r.snr_db, r.frames, r.frames_ok, r.range_m)
+
+    def rx_fields(self, t: float, pkt: int, src: str, dst: str, t_start: float, dist_m: float,
+                  delay_s: float, outcome: str, cause: str | None, snr_db: float | None,
+                  frames: int | None = None, frames_ok: int | None = None,
+                  range_m: float | None = None) -> None:
+        """``rx`` with the record's fields as arguments (``link.hooks``: no record is built)."""
+        # What one link repeats is formatted once: the names, and the distance and delay
+        # (the same on every reception between two static nodes); what the outcome repeats,
+        # once per cause. A moving link misses the cache, which is then cleared as it fills.
+        key = (src, dst, dist_m, delay_s)
+        link = self._links.get(key)
+        if link is None:
+            if len(self._links) >= 4096:
+                self._links.clear()
+            link = self._links[key] = (
+                f', "src": {self._n(src)}, "dst": {self._n(dst)}, "t_start": ',
+                f', "dist_m": {_f(dist_m)}, "delay_s": {_f(delay_s)}, ')
+        fate = self._fates.get((outcome, cause))
+        if fate is None:
+            text = "null" if cause is None else f'"{cause}"'
+            fate = self._fates[(outcome, cause)] = (
+                f'"outcome": "{outcome}", "cause": {text}, "snr_db": ')
+        snr = "null" if snr_db is None else _f(snr_db)
+        if (t + t_start) - (t + t_start) != 0.0:  # NaN or infinite (rare): JSON has no such thing
+            t, t_start = _Raw(_f(t)), _Raw(_f(t_start))  # type: ignore[assignment]
+        # t and t_start are Python floats from the channel: repr is exact JSON (never NaN).
+        buf = self._buf
+        line = f'{{"t": {t!r}, "ev": "rx", "pkt": {pkt}{link[0]}{t_start!r}{link[1]}{fate}{snr}'
+        if frames is None and range_m is None:
+            buf.append(line + '}\n')
+        else:
+            buf.append(line + ('' if frames is None else
+                               f', "frames": {frames}, "frames_ok": {frames_ok}')
+                       + ('}\n' if range_m is None else f', "range_m": {_f(range_m)}}}\n'))
+        if len(buf) >= 512:  # as _write does, without the call
+            self._drain()
 
     def drop(self, r: DropRecord) -> None:
         self._write(f'{{"t": {_f(r.t)}, "ev": "drop", "pkt": {r.pkt}, "src": {self._n(r.src)}, '
@@ -192,8 +214,7 @@ class CommsCounter:
         self.drops_by_cause: Counter[str] = Counter()
         self.airtime_s = 0.0
         self._latency_sum = 0.0
-        self._t_gen: dict[int, float] = {}
-        self._pending: dict[int, int] = {}
+        self._pending: dict[int, list[Any]] = {}
         self._fanout = max(len(self.nodes) - 1, 0)
         # (dst, src) -> [time of last change of g, g, integral of g up to that time]
         self._aoi: dict[tuple[str, str], list[float]] = defaultdict(lambda: [0.0, 0.0, 0.0])
@@ -202,28 +223,34 @@ class CommsCounter:
         self.packets_sent += 1
         self.airtime_s += r.t_end - r.t
         if self._fanout:
-            self._t_gen[r.pkt] = r.t_gen
-            self._pending[r.pkt] = self._fanout
+            self._pending[r.pkt] = [r.t_gen, self._fanout]
 
     def rx(self, r: RxRecord) -> None:
+        self.rx_fields(r.t, r.pkt, r.src, r.dst, r.t_start, r.dist_m, r.delay_s, r.outcome,
+                       r.cause)
+
+    def rx_fields(self, t: float, pkt: int, src: str, dst: str, t_start: float, dist_m: float,
+                  delay_s: float, outcome: str, cause: str | None, *_: Any) -> None:
+        """``rx`` with the record's fields as arguments (``link.hooks``: no record is built)."""
         self.receptions += 1
-        t_gen = self._t_gen.get(r.pkt, r.t_start - r.delay_s)
-        left = self._pending.get(r.pkt, 1) - 1
-        if left <= 0:
-            self._pending.pop(r.pkt, None)
-            self._t_gen.pop(r.pkt, None)
+        pending = self._pending.get(pkt)  # [t_gen, receptions still to come]
+        if pending is None:
+            t_gen = t_start - delay_s
         else:
-            self._pending[r.pkt] = left
-        if r.cause is not None:
-            self.lost_by_cause[r.cause] += 1
+            t_gen = pending[0]
+            pending[1] -= 1
+            if pending[1] <= 0:
+                del self._pending[pkt]
+        if cause is not None:
+            self.lost_by_cause[cause] += 1
             return
         self.delivered += 1
-        self._latency_sum += r.t - t_gen
-        if r.t <= self.duration:
-            state = self._aoi[(r.dst, r.src)]
+        self._latency_sum += t - t_gen
+        if t <= self.duration:
+            state = self._aoi[(dst, src)]
             if t_gen > state[1]:
-                state[2] += state[1] * (r.t - state[0])
-                state[0], state[1] = r.t, t_gen
+                state[2] += state[1] * (t - state[0])
+                state[0], state[1] = t, t_gen
 
     def drop(self, r: DropRecord) -> None:
         self.drops_by_cause[r.cause] += 1

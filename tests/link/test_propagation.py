@@ -10,6 +10,7 @@ import pytest
 
 from acomms_sim.link.loss.snr import LinkBudget
 from acomms_sim.link.propagation import (
+    ConstantSpeedPropagation,
     ThorpPropagation,
     mackenzie,
     noise_in_band_db,
@@ -17,6 +18,9 @@ from acomms_sim.link.propagation import (
     thorp_path_loss_db,
     wenz_noise_psd_db,
 )
+from acomms_sim.scenario.build import build_world
+from acomms_sim.trace.sinks import MemorySink
+from tests.conftest import scenario
 
 
 @pytest.mark.parametrize(("f_khz", "db_per_km"), [
@@ -74,3 +78,44 @@ def test_thorp_propagation_delay_and_clamped_loss():
     prop = ThorpPropagation(sound_speed=1500.0)
     assert prop.delay_s((0, 0, 0), (300, 400, 0)) == pytest.approx(500 / 1500, abs=1e-15)
     assert prop.path_loss_db((0, 0, 0), (0.5, 0, 0), 10) >= 0.0
+
+
+def test_constant_speed_propagation_is_thorp_at_the_scenario_speed():
+    # the model the scenario builds: delay d / c, loss k 10 log10 d + d/1000 a(f)
+    water = ConstantSpeedPropagation(sound_speed=1480.0, spreading=2.0)
+    a, b = (0.0, 0.0, -10.0), (600.0, 800.0, -10.0)  # 1000 m apart
+    assert water.delay_s(a, b) == 1000.0 / 1480.0
+    assert water.path_loss_db(a, b, 10.0) == pytest.approx(
+        20.0 * 3.0 + 1.0 * thorp_absorption_db_per_km(10.0))
+    assert ThorpPropagation(1480.0, 2.0).path_loss_db(a, b, 10.0) == water.path_loss_db(a, b, 10.0)
+
+
+class _SlowWater:
+    """A propagation model that is not straight rays: 1000 m/s plus half a second."""
+
+    sound_speed = 1000.0
+
+    def delay_s(self, a, b):
+        return math.dist(a, b) / 1000.0 + 0.5
+
+    def path_loss_db(self, a, b, frequency_khz):
+        return 0.0
+
+
+def test_channel_takes_its_delays_from_the_propagation_model():
+    # two static nodes 500 m apart: auv1 sends at 0 s, 17 bytes at 100 B/s (0.17 s on air);
+    # the model's delay is 500 / 1000 + 0.5 = 1 s, so the first bit arrives at 1 s
+    s = scenario(agents={"list": [
+        {"id": "auv1", "start": [0, 0, -10], "vehicle": "static", "broadcast_phase": 0.0},
+        {"id": "auv2", "start": [300, 400, -10], "vehicle": "static", "broadcast_phase": 0.5}]},
+        duration=0.4, comms={"header_bytes": 6})
+    world = build_world(s)
+    assert isinstance(world.channel.propagation, ConstantSpeedPropagation)
+    assert world.channel.propagation.sound_speed == 1500.0
+    world.channel.propagation = _SlowWater()
+    sink = MemorySink()
+    world.hooks.subscribe(sink)
+    world.run()
+    (rx,) = [r for r in sink.rxs if r.src == "auv1"]
+    assert (rx.t_start, rx.delay_s, rx.dist_m) == (1.0, 1.0, 500.0)
+    assert rx.t == pytest.approx(1.17)

@@ -19,8 +19,10 @@ Point = Sequence[float]
 class Propagation(Protocol):
     """What the channel asks of the water between two positions (world frame, m)."""
 
-    sound_speed: float
-    """Effective sound speed (m/s) used for every delay."""
+    @property
+    def sound_speed(self) -> float:
+        """Effective sound speed (m/s): what one-way travel-time ranging divides by."""
+        ...
 
     def delay_s(self, a: Point, b: Point) -> float:
         """Travel time of sound from ``a`` to ``b`` (s)."""

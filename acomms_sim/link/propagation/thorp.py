@@ -1,7 +1,8 @@
 """Thorp absorption with power-law spreading: the path loss ns-3's ``UanPropModelThorp`` uses.
 
-Lives here: the absorption formula and the ``ThorpPropagation`` model (delay at a fixed sound
-speed, loss = spreading + absorption). Not here: noise (``noise.py``) or SNR (``link/loss/snr``).
+Lives here: the absorption formula and the path-loss law (spreading + absorption). Not here: the
+model that puts it to use (``ThorpPropagation``, ``constant_speed.py``), noise (``noise.py``)
+or SNR (``link/loss/snr``).
 
 Sources
 -------
@@ -17,10 +18,6 @@ Sources
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-
-from acomms_sim.link.propagation.base import Point, distance_m
-from acomms_sim.link.propagation.sound_speed import DEFAULT_SOUND_SPEED
 
 
 def thorp_absorption_db_per_km(frequency_khz: float) -> float:
@@ -46,25 +43,3 @@ def thorp_path_loss_db(distance: float, frequency_khz: float, spreading: float =
     d = max(distance, 1.0)
     return spreading * 10.0 * math.log10(d) + d / 1000.0 * thorp_absorption_db_per_km(
         frequency_khz)
-
-
-@dataclass(frozen=True)
-class ThorpPropagation:
-    """Straight-line delay at ``sound_speed`` and Thorp path loss with spreading ``k``.
-
-    Parameters
-    ----------
-    sound_speed : float
-        m/s; a constant or the value of Mackenzie's equation for the scenario's water.
-    spreading : float
-        Spreading exponent k (1.5 practical, 1 cylindrical, 2 spherical).
-    """
-
-    sound_speed: float = DEFAULT_SOUND_SPEED
-    spreading: float = 1.5
-
-    def delay_s(self, a: Point, b: Point) -> float:
-        return distance_m(a, b) / self.sound_speed
-
-    def path_loss_db(self, a: Point, b: Point, frequency_khz: float) -> float:
-        return thorp_path_loss_db(distance_m(a, b), frequency_khz, self.spreading)
