@@ -37,4 +37,4 @@ def test_extending_walkthrough_runs(tmp_path, monkeypatch):
         for name in set(sys.modules) - before:
             if name.startswith("mylab_"):
                 del sys.modules[name]
-    assert (written, ran) == (6, 6)
+    assert (written, ran) == (7, 7)

@@ -18,6 +18,8 @@ import numpy as np
 from acomms_sim.agent.behaviour.base import Behaviour
 from acomms_sim.agent.behaviour.paper import PaperAgent, PaperSettings
 from acomms_sim.agent.control.lqr import design_lqr
+from acomms_sim.agent.estimation.base import ConstantVelocity
+from acomms_sim.agent.estimation.closed_loop import closed_loop_step
 from acomms_sim.agent.fleet import Fleet, FleetSettings
 from acomms_sim.agent.formation import STRATEGIES
 from acomms_sim.link.channel import Channel
@@ -244,6 +246,14 @@ def vehicle_ids(s: Scenario) -> list[str]:
     return [i for i in s.agents.ids() if kinds[i] != "static"]
 
 
+def _motion_model(name: str) -> Callable[[], Any] | None:
+    """A plug-in motion model's factory (None for the built-ins)."""
+    if name in MOTION_MODELS:
+        return None
+    cls = _named("motion_model", name)
+    return lambda: cls(cls.Params())
+
+
 def paper_settings(s: Scenario) -> PaperSettings:
     """The paper agent's options from the scenario's formation, estimation and sensing."""
     # estimation.predict_step_s against the control rate is checked with the scenario (schema.py)
@@ -256,12 +266,19 @@ def paper_settings(s: Scenario) -> PaperSettings:
         radius=f.radius, formation_rate_hz=f.rate_hz,
         pinger_noise_m=n.pinger_noise_m, nav_error_m=n.nav_error_m,
         estimation_dt=e.predict_step_s, predict_method=e.predict_method,
-        motion_model=e.motion_model, process_noise=e.process_noise,
+        motion_model=e.motion_model, motion_model_factory=_motion_model(e.motion_model),
+        process_noise=e.process_noise,
         closed_loop_noise=e.closed_loop_noise,
         # the sender's navigation error, the payload noise and the 1 cm quantisation
         measurement_var=n.nav_error_m**2 + s.comms.payload_noise_var + 1e-4 / 12,
         target_process_noise=e.target_process_noise)
 
+
+MOTION_MODELS: dict[str, Any] = {"closed_loop": closed_loop_step,
+                                 "constant_velocity": ConstantVelocity}
+"""``estimation.motion_model`` -> the model: the closed-loop model's ``f`` (built into the
+paper agent and its bank), the constant-velocity model (the bank's built-in form of
+``ConstantVelocity``). A plug-in is a ``MotionModel`` class, built once per observer."""
 
 BEHAVIOURS: dict[str, type[Behaviour]] = {"paper": PaperAgent}
 """``agents.behaviour`` -> the behaviour's class (the built-ins are built by

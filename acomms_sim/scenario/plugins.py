@@ -8,8 +8,8 @@ here: the built-in models (``acomms_sim.link``, ``acomms_sim.agent``) or their r
 (``build.py``), which this module reads.
 
 Where a scenario names a model (``formation.strategy``, ``comms.loss.kind``,
-``comms.mac.kind``, ``comms.phy.path_loss``, ``comms.phy.noise``, ``agents.behaviour`` and
-``agents.list[].behaviour``), the name is, in this order:
+``comms.mac.kind``, ``comms.phy.path_loss``, ``comms.phy.noise``, ``estimation.motion_model``,
+``agents.behaviour`` and ``agents.list[].behaviour``), the name is, in this order:
 
 1. a built-in name (``bernoulli``, ``tdma``, ...);
 2. ``module:attr`` (``mylab.wedge:WedgeStrategy``; ``attr`` may be dotted), imported from
@@ -40,6 +40,9 @@ The contracts (checked when the scenario is loaded, so a wrong object is a locat
   :func:`acomms_sim.link.propagation.thorp.thorp_path_loss_db`.
 - **noise**: ``f(frequency_khz, shipping, wind_mps) -> dB re uPa^2/Hz``, as
   :func:`acomms_sim.link.propagation.noise.wenz_noise_psd_db`.
+- **motion model**: a class keeping :class:`acomms_sim.agent.estimation.base.MotionModel`
+  (``Params``, ``dim_x``, ``initial``, ``predict``, ``delayed_position``), built as
+  ``cls(cls.Params())`` for each observing agent's EKF bank (the scenario names it only).
 - **agent** (behaviour): a subclass of :class:`acomms_sim.agent.behaviour.base.Behaviour`
   with a ``Params`` pydantic model (the behaviour mapping's other keys), built as
   ``cls(params)`` once per agent and run as that agent's process.
@@ -167,6 +170,35 @@ def _behaviours() -> dict[str, Any]:
     return dict(BEHAVIOURS)
 
 
+def _motion_models() -> dict[str, Any]:
+    from acomms_sim.scenario.build import MOTION_MODELS
+
+    return dict(MOTION_MODELS)
+
+
+def _motion_model_check(obj: Any) -> str | None:
+    what = ("a class with a Params pydantic model, an integer dim_x and the methods "
+            "initial, predict and delayed_position (acomms_sim.agent.estimation.base."
+            "MotionModel)")
+    if not inspect.isclass(obj):
+        return f"is not a class (expected {what})"
+    params = getattr(obj, "Params", None)
+    if not (inspect.isclass(params) and issubclass(params, BaseModel)):
+        return f"has no Params pydantic model (expected {what})"
+    dim_x = getattr(obj, "dim_x", None)
+    if not isinstance(dim_x, int) or dim_x < 3:
+        return f"has no integer dim_x of at least 3 (expected {what})"
+    for method in ("initial", "predict", "delayed_position"):
+        if not callable(getattr(obj, method, None)):
+            return f"has no method {method}() (expected {what})"
+    try:
+        params()
+    except ValidationError:
+        return ("has a Params model without defaults for every field (the scenario names a "
+                "motion model only, so its defaults apply)")
+    return None
+
+
 def _behaviour_check(obj: Any) -> str | None:
     from acomms_sim.agent.behaviour.base import Behaviour
 
@@ -217,6 +249,8 @@ KINDS: dict[str, Kind] = {k.name: k for k in (
          ("wenz",)),
     Kind("agent", "agents.behaviour", "acomms_sim.agents", _behaviours, _behaviour_check, True,
          ("paper",)),
+    Kind("motion_model", "estimation.motion_model", "acomms_sim.motion_models", _motion_models,
+         _motion_model_check, False, ("closed_loop", "constant_velocity")),
 )}
 """Every kind of model a scenario can name, by the name ``acomms-sim plugins`` shows."""
 
@@ -354,6 +388,7 @@ def named_models(s: Any) -> Iterator[tuple[str, Loc, str, dict[str, Any]]]:
     yield "mac", ("comms", "mac", "kind"), s.comms.mac.kind, _extras(s.comms.mac)
     yield "path_loss", ("comms", "phy", "path_loss"), s.comms.phy.path_loss, {}
     yield "noise", ("comms", "phy", "noise"), s.comms.phy.noise, {}
+    yield "motion_model", ("estimation", "motion_model"), s.estimation.motion_model, {}
     yield ("agent", ("agents", "behaviour", "kind"), s.agents.behaviour.kind,
            _extras(s.agents.behaviour))
     for i, a in enumerate(s.agents.list or []):

@@ -810,9 +810,10 @@ Noise = Annotated[float, Bounds(1e-9, 1e3, why=(
 
 
 class EstimationConfig(Strict):
-    motion_model: Literal["constant_velocity", "closed_loop"] = Field(
+    motion_model: PluginName = Field(
         "closed_loop", description="closed_loop: the paper's f(), the peer's own dynamics "
-                                   "under its autopilot; constant_velocity: the alternative")
+                                   "under its autopilot; constant_velocity: the alternative; "
+                                   "or a plug-in (MODULE:ATTR or a registered name)")
     predict_step_s: Annotated[float, Bounds(1e-3, 10, unit="s", why=(
         "a step shorter than 1 ms costs work and buys nothing at AUV speeds"))] = Field(
         0.05, description="s, the estimators' prediction step (the paper: 0.05 s, coarser "

@@ -253,7 +253,8 @@ def test_plugins_command_lists_names_and_origins(tmp_path):
     out = subprocess.run([sys.executable, "-m", "acomms_sim", "plugins", "--json"],
                          capture_output=True, text=True, check=True, env=env).stdout
     listing = json.loads(out)
-    assert set(listing) == {"strategy", "loss", "mac", "path_loss", "noise", "agent"}
+    assert set(listing) == {"strategy", "loss", "mac", "path_loss", "noise", "agent",
+                            "motion_model"}
     assert listing["agent"] == [
         {"name": "paper", "origin": "built-in", "version": None, "value": None},
         {"name": "idle", "origin": "mylab-acomms", "version": "0.3", "value": "mylab_acomms:Idle"}]
@@ -282,11 +283,18 @@ def test_nothing_in_a_run_folder_causes_an_import(tmp_path, monkeypatch):
 
 def test_the_built_in_names_are_the_registries():
     from acomms_sim.agent.formation import STRATEGIES
-    from acomms_sim.scenario.build import BEHAVIOURS, LOSS_MODELS, MACS, NOISE, PATH_LOSS
+    from acomms_sim.scenario.build import (
+        BEHAVIOURS,
+        LOSS_MODELS,
+        MACS,
+        MOTION_MODELS,
+        NOISE,
+        PATH_LOSS,
+    )
     from acomms_sim.scenario.plugins import KINDS
 
     for kind, registry in (("strategy", STRATEGIES), ("loss", LOSS_MODELS), ("mac", MACS),
                            ("path_loss", PATH_LOSS), ("noise", NOISE),
-                           ("agent", BEHAVIOURS)):
+                           ("agent", BEHAVIOURS), ("motion_model", MOTION_MODELS)):
         assert list(KINDS[kind].names) == list(registry), kind
         assert all(resolve(kind, n).obj is registry[n] for n in registry)

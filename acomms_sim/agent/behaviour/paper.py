@@ -59,6 +59,9 @@ class PaperSettings:
     """The estimators' prediction step (``estimation.predict_step_s``)."""
     predict_method: str = "euler"
     motion_model: str = "closed_loop"
+    """``closed_loop``, ``constant_velocity`` or a plug-in's name."""
+    motion_model_factory: Callable[[], Any] | None = None
+    """A plug-in's motion model (``estimation.base.MotionModel``), one per agent's bank."""
     closed_loop_noise: float = 0.15
     process_noise: float = 0.05
     measurement_var: float = 0.04
@@ -92,7 +95,9 @@ class PaperAgent(Behaviour):
         self.bank = EstimatorBank(
             ctx.id, [b for b in ids if b != ctx.id], {b: x0[i, :3] for i, b in enumerate(ids)},
             dt=s.estimation_dt, process_noise=s.process_noise,
-            measurement_var=s.measurement_var, motion_model=s.motion_model,
+            measurement_var=s.measurement_var,
+            motion_model=(s.motion_model if s.motion_model_factory is None
+                          else s.motion_model_factory()),
             initial_states={b: x0[i] for i, b in enumerate(ids)},
             closed_loop_noise=s.closed_loop_noise)
         self.rows = [mission.index(b) for b in self.bank.subjects]

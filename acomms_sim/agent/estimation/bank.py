@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
@@ -65,8 +66,10 @@ class EstimatorBank:
         Variance (m^2) of each reported position value.
     initial_pos_var, initial_vel_var : float
         Initial covariance (m^2, (m/s)^2).
-    motion_model : {"constant_velocity", "closed_loop"}
-        The 6-state model of ``motion.py`` or the 12-state vehicle of ``closed_loop.py``.
+    motion_model : {"constant_velocity", "closed_loop"} or MotionModel
+        The 6-state model of ``motion.py``, the 12-state vehicle of ``closed_loop.py``, or a
+        plug-in's model (an object keeping ``base.MotionModel``), predicted one step of ``dt``
+        at a time.
     initial_states : mapping, optional
         ``subject -> (12,)`` start states for the closed-loop model.
     closed_loop_noise : float
@@ -79,25 +82,30 @@ class EstimatorBank:
                  starts: Mapping[str, ArrayLike], *, dt: float = 0.05,
                  process_noise: float = 0.05, measurement_var: float = 0.04,
                  initial_pos_var: float = 0.25, initial_vel_var: float = 0.04,
-                 motion_model: str = "constant_velocity",
+                 motion_model: str | Any = "constant_velocity",
                  initial_states: Mapping[str, ArrayLike] | None = None,
                  closed_loop_noise: float = 0.15) -> None:
-        if motion_model not in ("constant_velocity", "closed_loop"):
+        self.model = None if isinstance(motion_model, str) else motion_model
+        """A plug-in's motion model (None: a built-in one)."""
+        if self.model is None and motion_model not in ("constant_velocity", "closed_loop"):
             raise ValueError(f"unknown motion model {motion_model!r}")
         self.owner = owner
         self.subjects = list(subjects)
         self.dt = dt
         self.q = process_noise
         self.measurement_var = measurement_var
-        self.motion_model = motion_model
-        self.dim_x = dim = 6 if motion_model == "constant_velocity" else 12
+        self.motion_model = motion_model if self.model is None else "plugin"
+        self.dim_x = dim = (int(self.model.dim_x) if self.model is not None
+                            else 6 if motion_model == "constant_velocity" else 12)
         self.filters: dict[str, ExtendedKalmanFilter] = {}
         self.last_update: dict[str, float] = {}
         self._steps = 0  # grid steps predicted so far (time = steps * dt)
         self._FQ: dict[int, tuple[NDArray[np.float64], NDArray[np.float64]]] = {}
         m = len(self.subjects)
         self.X = np.zeros((m, dim, 1))
-        if dim == 6:
+        if self.model is not None:
+            p0 = np.eye(dim)  # each filter's own below
+        elif dim == 6:
             p0 = np.diag([initial_pos_var] * 3 + [initial_vel_var] * 3)
         else:  # position, attitude, body velocities, body rates
             p0 = np.diag([initial_pos_var] * 3 + [1e-3] * 3 + [initial_vel_var] * 3
@@ -111,9 +119,17 @@ class EstimatorBank:
         self.P = np.repeat(p0[None], m, 0)
         self._row = {s: i for i, s in enumerate(self.subjects)}
         for i, s in enumerate(self.subjects):
-            if initial_states is not None and dim == 12:
+            if self.model is not None:
+                start = np.zeros(12)
+                if initial_states is not None:
+                    start[:] = np.asarray(initial_states[s], dtype=float)
+                start[:3] = np.asarray(starts[s], dtype=float)
+                x0, P0 = self.model.initial(start)
+                self.X[i, :, 0], self.P[i] = x0, P0
+            elif initial_states is not None and dim == 12:
                 self.X[i, :, 0] = np.asarray(initial_states[s], dtype=float)
-            self.X[i, :3, 0] = np.asarray(starts[s], dtype=float)
+            if self.model is None:
+                self.X[i, :3, 0] = np.asarray(starts[s], dtype=float)
             ekf = ExtendedKalmanFilter(dim_x=dim, dim_z=3)
             ekf.x, ekf.P = self.X[i], self.P[i]  # views into the bank's arrays
             ekf.R = np.eye(3) * measurement_var
@@ -132,13 +148,19 @@ class EstimatorBank:
         return fq
 
     def predict_to(self, t: float) -> None:
-        """Predict every filter to the last grid point at or before ``t`` (constant velocity;
-        closed-loop banks are stepped by their owner with ``apply_step``)."""
-        if self.motion_model != "constant_velocity":
+        """Predict every filter to the last grid point at or before ``t`` (constant velocity, or
+        a plug-in's model one step at a time; closed-loop banks are stepped by their owner with
+        ``apply_step``)."""
+        if self.motion_model == "closed_loop":
             return
         target = int(math.floor(t / self.dt + 1e-9))
         n = target - self._steps
         if n <= 0:
+            return
+        if self.model is not None:
+            for _ in range(n):  # in place: the filters' views stay valid
+                self.model.predict(self.X, self.P, self.dt)
+            self._steps = target
             return
         F, Q = self._fq(n)
         # n predictions of dt in one (exact for this model, see motion.py), for every filter
@@ -161,7 +183,11 @@ class EstimatorBank:
         delay = max(self.t - t_msg, 0.0)
         z = np.asarray(position, dtype=float).reshape(3, 1)
         R = np.eye(3) * (self.measurement_var + self.q * delay**3 / 3.0)
-        if self.dim_x == 6:
+        if self.model is not None:
+            h, H = self.model.delayed_position(ekf.x[:, 0].copy(), delay)
+            h = np.asarray(h, dtype=float).reshape(3, 1)
+            ekf.update(z, lambda x: H, lambda x: h, R=R)
+        elif self.dim_x == 6:
             H = delayed_position_H(delay)
             ekf.update(z, lambda x: H, lambda x: delayed_position_h(x, delay), R=R)
         else:
@@ -169,7 +195,7 @@ class EstimatorBank:
                        lambda x: delayed_position_h12(x[:, 0], delay).reshape(3, 1), R=R)
         i = self._row[subject]
         self.X[i], self.P[i] = ekf.x, ekf.P
-        if self.dim_x == 12:
+        if self.motion_model == "closed_loop":
             constrain(self.X[i, :, 0][None, :])
         ekf.x, ekf.P = self.X[i], self.P[i]
         self.last_update[subject] = t_msg
