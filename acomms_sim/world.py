@@ -30,6 +30,7 @@ from acomms_sim.interrupt import Interrupted
 from acomms_sim.link.channel import Channel
 from acomms_sim.link.hooks import TraceHooks
 from acomms_sim.link.loss.schedule import DropoutSchedule
+from acomms_sim.link.messages import MessageEndpoint
 from acomms_sim.link.modem import Modem
 from acomms_sim.link.traffic import Broadcaster, PacketIds
 
@@ -131,6 +132,9 @@ class World:
     channel: Channel | None = None
     modems: dict[str, Modem] = field(default_factory=dict)
     broadcasters: dict[str, Broadcaster] = field(default_factory=dict)
+    endpoints: dict[str, MessageEndpoint] = field(default_factory=dict)
+    """Per node: its end of the user-defined messages (``messages:``): ``send(kind, fields,
+    dst=None)``, ``on_message``, ``provide`` (empty without ``messages:``)."""
     packet_ids: PacketIds = field(default_factory=PacketIds)
     fleet: Any = None
     """The vehicle agents (``agent.fleet.Fleet``), if any."""

@@ -183,6 +183,9 @@ class Channel:
         self.taps: dict[str, Tap] = {}
         """Per node: gets every packet delivered there, of any kind, undecoded (the bytes as
         they came off the air: an external program's modem, ``acomms_sim.emulate``)."""
+        self.handlers: dict[str, Tap] = {}
+        """Per node: gets every delivered packet of another kind than the own-position
+        broadcast (the node's ``messages.MessageEndpoint``: user messages and ACKs)."""
         self._placed: dict[str, Position] = {}
         self._active: dict[str, list[Reception]] = {n: [] for n in self.nodes}
         self._last_tx: dict[str, tuple[float, float]] = {}
@@ -215,7 +218,8 @@ class Channel:
     def transmit(self, modem: Modem, packet: Packet, t0: float, t1: float) -> None:
         """Put ``packet`` on air from ``modem``'s node over ``[t0, t1]``."""
         src = modem.node_id
-        tx = TxRecord(t0, packet.id, src, packet.bytes_on_air, t1, packet.kind, packet.t_gen)
+        tx = TxRecord(t0, packet.id, src, packet.bytes_on_air, t1, packet.kind, packet.t_gen,
+                      packet.dst, packet.attempt)
         for hook in self._tx_hooks:
             hook(tx)
         airtime = t1 - t0
@@ -407,9 +411,14 @@ class Channel:
             tap = self.taps.get(rec.dst)
             if tap is not None:
                 tap(rec.packet, record)
-            receiver = self.receivers.get(rec.dst)
-            if receiver is not None and rec.packet.kind == PositionMessage.KIND:
-                receiver(rec.packet, self._decode(rec.packet), record)
+            if rec.packet.kind == PositionMessage.KIND:
+                receiver = self.receivers.get(rec.dst)
+                if receiver is not None:
+                    receiver(rec.packet, self._decode(rec.packet), record)
+            else:
+                handler = self.handlers.get(rec.dst)
+                if handler is not None:
+                    handler(rec.packet, record)
             if range_m is not None:
                 ranger = self.range_receivers.get(rec.dst)
                 if ranger is not None:

@@ -1,9 +1,10 @@
-"""The modem of one node: a byte-rate-limited transmitter with a bounded FIFO queue.
+"""The modem of one node: a byte-rate-limited transmitter with a bounded queue.
 
 Lives here: ``Modem`` (queue, MAC grant, airtime, tx dropouts, and ``reply``: a hardware-timed
-answer sent ahead of the queue, as a ping's reply) and ``airtime_s``. Not here:
-what the water does with a transmission (``channel.py``); the half-duplex rule is enforced by
-the channel, which knows every node's transmit intervals.
+answer sent ahead of the queue, as a ping's reply), ``QueuePolicy`` (what the queue does with
+each message kind) and ``airtime_s``. Not here: what the water does with a transmission
+(``channel.py``); the half-duplex rule is enforced by the channel, which knows every node's
+transmit intervals; message kinds and acknowledgements (``messages.py``).
 
 A packet's airtime is ``bytes_on_air / byte_rate + preamble_s`` (UnetStack's framing model; the
 WHOI Micro-Modem's probe and null add about 0.3 s, see shared/reference/acoustics.md 2.5).
@@ -12,12 +13,26 @@ The queue holds at most ``queue_size`` packets not yet on air; one more is dropp
 time: it may let the packet go, back it off, or have it dropped (cause ``channel_busy``).
 Driven by callbacks on SimPy events rather than a generator process, because this sits on the
 hot path of every packet.
+
+The queue knows message kinds, after Goby's queue (goby3 ``src/acomms/queue/queue.cpp``:
+``ttl``, ``max_queue`` with ``newest_first``, a priority per queue). Each kind has a
+``QueuePolicy``: when the MAC grants the medium, the queued packet of highest ``priority``
+goes, the oldest first among equals (with every priority equal, as without policies, the queue
+is FIFO); a packet still queued ``ttl_s`` after its generation is taken out (a ``drop``, cause
+``ttl_expired``, Goby's ``Queue::expire``); with ``replace`` a new packet of a kind takes the
+place of the one of that kind (and destination) still queued, which is dropped with cause
+``replaced`` (Goby's ``max_queue: 1``, ``newest_first: true``: a state message whose newest
+value is all that matters). Goby's priority also grows with the time since its queue last
+sent (``value_base`` x elapsed / ``ttl``); here it is fixed, so a kind of low priority waits
+while higher ones are queued.
 """
 
 from __future__ import annotations
 
+import math
 import typing
 from collections import deque
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import simpy
@@ -43,6 +58,27 @@ def airtime_s(bytes_on_air: int, byte_rate: float, preamble_s: float = 0.0) -> f
     return bytes_on_air / byte_rate + preamble_s
 
 
+@dataclass(frozen=True, slots=True)
+class QueuePolicy:
+    """What a modem's queue does with the packets of one message kind.
+
+    Attributes
+    ----------
+    priority : float
+        Higher goes first when the medium is granted; equal priorities go oldest first.
+    ttl_s : float or None
+        s after its generation (``t_gen``) at which a packet still queued is dropped
+        (``ttl_expired``); None: never.
+    replace : bool
+        A new packet of this kind replaces the one of this kind (and destination) still queued
+        (``replaced``), keeping its place in the queue.
+    """
+
+    priority: float = 0.0
+    ttl_s: float | None = None
+    replace: bool = False
+
+
 class Modem:
     """One node's transmitter.
 
@@ -64,12 +100,16 @@ class Modem:
     hooks : TraceHooks
     end_s : float
         End of the run: no transmission starts at or after it (what is queued stays unsent).
+    policies : dict, optional
+        Message kind -> its ``QueuePolicy`` (a kind not listed: priority 0, no ttl, no
+        replacement).
     """
 
     def __init__(self, env: simpy.Environment, node_id: str, node_index: int,
                  channel: Channel, mac: Mac, byte_rate: float, preamble_s: float,
                  queue_size: int, schedule: DropoutSchedule, hooks: TraceHooks,
-                 end_s: float = float("inf")) -> None:
+                 end_s: float = float("inf"),
+                 policies: dict[str, QueuePolicy] | None = None) -> None:
         self.env = env
         self.node_id = node_id
         self.node_index = node_index
@@ -88,19 +128,78 @@ class Modem:
         self._tx_end = -1.0  # when the current transmission's last bit leaves
         self.airtime_used_s = 0.0
         self.packets_sent = 0
+        self.policies: dict[str, QueuePolicy] = dict(policies or {})
+        self._ranked = any(p.priority != 0.0 for p in self.policies.values())
+
+    def set_policy(self, kind: str, policy: QueuePolicy) -> None:
+        """Give ``kind`` its queue policy from now on."""
+        self.policies[kind] = policy
+        self._ranked = any(p.priority != 0.0 for p in self.policies.values())
 
     def send(self, packet: Packet) -> None:
-        """Hand a packet to the modem now; it waits for the MAC behind earlier ones."""
+        """Hand a packet to the modem now; it waits for the MAC behind earlier ones (or,
+        with priorities, behind those of higher priority)."""
+        policy = self.policies.get(packet.kind)
+        if policy is not None and policy.replace:
+            queue = self.queue
+            for i, old in enumerate(queue):
+                if old.kind == packet.kind and old.dst == packet.dst:
+                    queue[i] = packet
+                    self.hooks.drop(DropRecord(self.env.now, old.id, self.node_id, "replaced",
+                                               old.bytes_on_air))
+                    self._arm_ttl(packet, policy)
+                    return
         if len(self.queue) >= self.queue_size:
             self.hooks.drop(DropRecord(self.env.now, packet.id, self.node_id, "queue_full",
                                        packet.bytes_on_air))
             return
         self.queue.append(packet)
+        if policy is not None:
+            self._arm_ttl(packet, policy)
         if not self.busy:
             self._request()
 
+    def _arm_ttl(self, packet: Packet, policy: QueuePolicy) -> None:
+        if policy.ttl_s is None:
+            return
+        wait = max(0.0, packet.t_gen + policy.ttl_s - self.env.now)
+        self.env.timeout(wait, packet).callbacks.append(self._expire)
+
+    def _expire(self, event: simpy.Event) -> None:
+        packet = typing.cast(Packet, event.value)
+        for i, queued in enumerate(self.queue):
+            if queued is packet:
+                del self.queue[i]
+                self.hooks.drop(DropRecord(self.env.now, packet.id, self.node_id,
+                                           "ttl_expired", packet.bytes_on_air))
+                return
+
+    def _best(self) -> int:
+        """The index of the packet to send next: the first of the highest priority."""
+        if not self._ranked:
+            return 0
+        policies = self.policies
+        best, best_priority = 0, -math.inf
+        for i, packet in enumerate(self.queue):
+            policy = policies.get(packet.kind)
+            priority = 0.0 if policy is None else policy.priority
+            if priority > best_priority:
+                best, best_priority = i, priority
+        return best
+
+    def _pop(self) -> Packet:
+        i = self._best()
+        if i == 0:
+            return self.queue.popleft()
+        packet = self.queue[i]
+        del self.queue[i]
+        return packet
+
     def _request(self) -> None:
-        head = self.queue[0]
+        if not self.queue:  # expired while a reply was on air
+            self.busy = False
+            return
+        head = self.queue[self._best()]
         now = self.env.now
         at = self.mac.next_tx_time(self.node_index, now,
                                    airtime_s(head.bytes_on_air, self.byte_rate, self.preamble_s))
@@ -114,6 +213,9 @@ class Modem:
 
     def _start(self, _event: object = None) -> None:
         now = self.env.now
+        if not self.queue:  # what was queued expired while the MAC held the medium for it
+            self._idle()
+            return
         if now < self._tx_end:
             # a reply (``reply``) is on air: ask the MAC again when it ends
             self.env.timeout(self._tx_end - now).callbacks.append(lambda _e: self._request())
@@ -124,7 +226,7 @@ class Modem:
                                                                  self._attempt)
             if verdict is None or verdict > 0.0:
                 if verdict is None:
-                    packet = self.queue.popleft()
+                    packet = self._pop()
                     self.hooks.drop(DropRecord(now, packet.id, self.node_id, "channel_busy",
                                                packet.bytes_on_air))
                     self._idle()
@@ -134,7 +236,7 @@ class Modem:
                     self.env.timeout(verdict).callbacks.append(self._start)
                 return
         self._attempt = 0
-        packet = self.queue.popleft()
+        packet = self._pop()
         if self.schedule and self.schedule.tx_blocked(self.node_id, now):
             self.hooks.drop(DropRecord(now, packet.id, self.node_id, "tx_dropout",
                                        packet.bytes_on_air))

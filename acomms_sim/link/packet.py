@@ -1,21 +1,29 @@
-"""Packets and the encoding of the own-position broadcast into real bytes.
+"""Packets and the encoding of messages into real bytes.
 
-Lives here: the frozen ``Packet``, the ``PositionMessage`` it carries, and the two encodings
+Lives here: the frozen ``Packet``, the ``PositionMessage`` it carries, the field types of a
+bit-packed message (``FieldSpec``: bounded fixed point, ``EnumField``: one of a list) with
+``pack_fields``/``unpack_fields``, the two encodings of the own-position broadcast
 (``compact``: bit-packed fixed point in the manner of DCCL; ``float64``: naive packing), plus
-framing to a fixed modem frame. Not here: when packets are sent (``traffic.py``, ``mac/``) or
-what happens to them on the way (``channel.py``).
+framing to a fixed modem frame. Not here: user-defined message kinds and their queue policy
+(``messages.py``), when packets are sent (``traffic.py``, ``mac/``) or what happens to them on
+the way (``channel.py``).
 
 The compact encoding follows Goby's DCCL (Dynamic Compact Control Language,
 https://libdccl.org): each field has bounds ``[min, max]`` and a resolution, and occupies
 ``ceil(log2((max - min) / resolution + 1))`` bits; the message is the fields' bits
 concatenated, MSB first, and padded to whole bytes. Values are rounded to the nearest step, so
-``decode(encode(m))`` is within half a resolution of ``m`` in every field.
+``decode(encode(m))`` is within half a resolution of ``m`` in every field. An enumerated field
+of n values takes ``ceil(log2(n))`` bits (DCCL's default enumeration codec: the values are
+numbered in the order given; one value takes no bits). DCCL packs LSB first; the order of bits
+on air changes no size, and here it is MSB first.
 """
 
 from __future__ import annotations
 
 import math
+import numbers
 import struct
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -51,9 +59,133 @@ class FieldSpec:
 
     @property
     def bits(self) -> int:
-        """Bits needed for every step in ``[minimum, maximum]``."""
+        """Bits needed for every step in ``[minimum, maximum]``: ``ceil(log2(steps + 1))``.
+
+        Examples
+        --------
+        >>> FieldSpec("depth", 0.0, 100.0, 0.1).bits  # 1001 values
+        10
+        """
         steps = round((self.maximum - self.minimum) / self.resolution)
         return max(1, math.ceil(math.log2(steps + 1)))
+
+    def code(self, value: Any) -> int:
+        """The unsigned integer sent for ``value`` (rounded to the nearest step).
+
+        Raises
+        ------
+        EncodingError
+            If ``value`` is outside the bounds (or not a number).
+        """
+        v = float(value) if isinstance(value, numbers.Real) and not isinstance(
+            value, bool) else math.nan
+        if not (self.minimum <= v <= self.maximum):  # also rejects NaN
+            raise EncodingError(
+                f"field {self.name!r} = {value!r} is outside [{self.minimum}, {self.maximum}]")
+        return round((v - self.minimum) / self.resolution)
+
+    def value(self, code: int) -> float:
+        """The value a received ``code`` stands for."""
+        return self.minimum + code * self.resolution
+
+
+@dataclass(frozen=True, slots=True)
+class EnumField:
+    """One enumerated field: a value among ``values``, sent as its index (DCCL's enumeration
+    codec)."""
+
+    name: str
+    values: tuple[str, ...]
+
+    @property
+    def bits(self) -> int:
+        """``ceil(log2(len(values)))`` bits (0 for a single value).
+
+        Examples
+        --------
+        >>> EnumField("mode", ("idle", "track", "return")).bits
+        2
+        """
+        return math.ceil(math.log2(len(self.values))) if len(self.values) > 1 else 0
+
+    def code(self, value: Any) -> int:
+        """The index of ``value``.
+
+        Raises
+        ------
+        EncodingError
+            If ``value`` is not one of ``values``.
+        """
+        try:
+            return self.values.index(value)
+        except ValueError:
+            raise EncodingError(f"field {self.name!r} = {value!r} is not one of "
+                                f"{list(self.values)}") from None
+
+    def value(self, code: int) -> str:
+        """The value a received ``code`` stands for (the last one for a code beyond them)."""
+        return self.values[min(code, len(self.values) - 1)]
+
+
+MessageField = FieldSpec | EnumField
+"""A field of a bit-packed message."""
+
+
+def packed_bits(fields: tuple[MessageField, ...]) -> int:
+    """Bits of a message of ``fields``, before padding to whole bytes."""
+    return sum(f.bits for f in fields)
+
+
+def pack_fields(fields: tuple[MessageField, ...], values: Any) -> bytes:
+    """``values`` (a mapping, or an object with the fields as attributes) bit-packed: each
+    field's code in its bits, MSB first, the whole padded with zero bits to whole bytes.
+
+    Raises
+    ------
+    EncodingError
+        If a field is missing, out of bounds or not among its values.
+
+    Examples
+    --------
+    >>> f = (FieldSpec("depth", 0.0, 100.0, 0.1), EnumField("mode", ("idle", "track")))
+    >>> pack_fields(f, {"depth": 12.34, "mode": "track"}).hex()  # (123 << 1 | 1) << 5
+    '1ee0'
+    """
+    get = values.get if isinstance(values, Mapping) else (
+        lambda name, default=None: getattr(values, name, default))
+    word = 0
+    total = 0
+    for f in fields:
+        value = get(f.name, _MISSING)
+        if value is _MISSING:
+            raise EncodingError(f"field {f.name!r} is missing")
+        word = (word << f.bits) | f.code(value)
+        total += f.bits
+    n = (total + 7) // 8
+    return (word << (8 * n - total)).to_bytes(n, "big")
+
+
+def unpack_fields(fields: tuple[MessageField, ...], data: bytes) -> dict[str, Any]:
+    """The values of a message bit-packed by :func:`pack_fields` (padding after it ignored).
+
+    Raises
+    ------
+    EncodingError
+        If ``data`` is shorter than the message.
+    """
+    total = packed_bits(fields)
+    n = (total + 7) // 8
+    if len(data) < n:
+        raise EncodingError(f"the message needs {n} bytes, got {len(data)}")
+    word = int.from_bytes(data[:n], "big") >> (8 * n - total)
+    values: dict[str, Any] = {}
+    for f in reversed(fields):
+        values[f.name] = f.value(word & ((1 << f.bits) - 1))
+        word >>= f.bits
+    return {f.name: values[f.name] for f in fields}
+
+
+_MISSING = object()
 
 
 POSITION_FIELDS: tuple[FieldSpec, ...] = (
@@ -103,26 +235,10 @@ class CompactEncoding:
         return (sum(self._bits) + 7) // 8
 
     def encode(self, message: PositionMessage) -> bytes:
-        word = 0
-        for f, bits in zip(self.fields, self._bits, strict=True):
-            value = getattr(message, f.name)
-            if not (f.minimum <= value <= f.maximum):  # also rejects NaN
-                raise EncodingError(
-                    f"field {f.name!r} = {value} is outside [{f.minimum}, {f.maximum}]")
-            word = (word << bits) | round((value - f.minimum) / f.resolution)
-        n = self.size_bytes()
-        return (word << (8 * n - sum(self._bits))).to_bytes(n, "big")
+        return pack_fields(self.fields, message)
 
     def decode(self, data: bytes) -> PositionMessage:
-        n = self.size_bytes()
-        if len(data) < n:
-            raise EncodingError(f"compact message needs {n} bytes, got {len(data)}")
-        word = int.from_bytes(data[:n], "big") >> (8 * n - sum(self._bits))
-        values: dict[str, float] = {}
-        for f, bits in zip(reversed(self.fields), reversed(self._bits), strict=True):
-            values[f.name] = f.minimum + (word & ((1 << bits) - 1)) * f.resolution
-            word >>= bits
-        return PositionMessage(**values)
+        return PositionMessage(**unpack_fields(self.fields, data))
 
 
 @dataclass(frozen=True)
@@ -182,7 +298,7 @@ class Packet:
     src : str
         The sending node's id.
     kind : str
-        The message kind (``"position"``).
+        The message kind (``"position"``, a kind of ``messages:``, ``"ack"``).
     payload : bytes
         The encoded (and framed) message.
     header_bytes : int
@@ -192,6 +308,11 @@ class Packet:
     message : Any
         The message before encoding, kept so the trace and tests can see it; receivers decode
         ``payload`` and never read this.
+    dst : str or None
+        The one node it is for (unicast); None for a broadcast. Every node still hears it.
+    attempt : int or None
+        With acknowledged delivery (ARQ): which attempt this transmission is (1 for the first;
+        every attempt keeps the packet's ``id``); None without.
     """
 
     id: int
@@ -201,6 +322,8 @@ class Packet:
     header_bytes: int = 0
     t_gen: float = 0.0
     message: Any = None
+    dst: str | None = None
+    attempt: int | None = None
 
     @property
     def bytes_on_air(self) -> int:

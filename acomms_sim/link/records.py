@@ -19,7 +19,13 @@ CAUSES: tuple[str, ...] = (
 )
 """Every loss cause a reception (``rx``) or a packet (``drop``) can carry."""
 
-DROP_CAUSES: tuple[str, ...] = ("queue_full", "tx_dropout", "channel_busy", "modem_busy")
+DROP_CAUSES: tuple[str, ...] = ("queue_full", "tx_dropout", "channel_busy", "modem_busy",
+                                 "ttl_expired", "replaced", "max_retries")
+"""Every cause a ``drop`` record can carry: never on air (``queue_full``, ``tx_dropout``,
+``channel_busy``, ``modem_busy``), taken out of the queue (``ttl_expired``: older than its
+kind's ``ttl_s``; ``replaced``: a newer message of its kind took its place, ``replace:
+newest``), or given up by acknowledged delivery after ``max_attempts`` transmissions without
+an ACK (``max_retries``)."""
 
 
 @dataclass(slots=True)
@@ -33,6 +39,10 @@ class TxRecord:
     t_end: float
     msg: str
     t_gen: float
+    dst: str | None = None
+    """The one node a unicast packet is for (None: a broadcast)."""
+    attempt: int | None = None
+    """With acknowledged delivery (ARQ): 1 for the first transmission, 2 for the first retry..."""
 
 
 @dataclass(slots=True)
@@ -59,7 +69,9 @@ class RxRecord:
 
 @dataclass(slots=True)
 class DropRecord:
-    """A packet that never went on air (queue full, or its sender under a tx dropout)."""
+    """A packet that never went on air (queue full, its sender under a tx dropout, ...), or that
+    left the queue unsent (``ttl_expired``, ``replaced``), or whose sender gave up waiting for
+    its acknowledgement (``max_retries``)."""
 
     t: float
     pkt: int

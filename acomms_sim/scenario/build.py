@@ -34,11 +34,14 @@ from acomms_sim.link.mac.base import Mac
 from acomms_sim.link.mac.csma import Csma
 from acomms_sim.link.mac.slotted_aloha import SlottedAloha, default_slot_s
 from acomms_sim.link.mac.tdma import Tdma
-from acomms_sim.link.modem import Modem
+from acomms_sim.link.messages import Framing, MessageEndpoint, MessageKind
+from acomms_sim.link.modem import Modem, QueuePolicy
 from acomms_sim.link.modems import FrameErrors
 from acomms_sim.link.packet import (
     CompactEncoding,
     Encoding,
+    EnumField,
+    FieldSpec,
     Float64Encoding,
     Packet,
     PositionMessage,
@@ -49,8 +52,11 @@ from acomms_sim.link.propagation.thorp import thorp_path_loss_db
 from acomms_sim.link.ranging import RangeNoise, TwoWayRanging
 from acomms_sim.link.traffic import Broadcaster, periodic_times, poisson_times
 from acomms_sim.scenario.schema import (
+    POSITION_KIND,
     DropoutConfig,
+    EnumFieldConfig,
     LockOnConfig,
+    MessageConfig,
     PhyConfig,
     Scenario,
     SnrLossConfig,
@@ -164,6 +170,53 @@ def _collisions(c: Any) -> tuple[str, float, float]:
         per = c.phy.sinr_threshold_db if cfg.sinr_threshold_db is None else cfg.sinr_threshold_db
         return COLLISIONS[cfg.kind], cfg.rx_threshold_db, per
     return COLLISIONS[cfg], 10.0, c.phy.sinr_threshold_db
+
+
+# --- messages ------------------------------------------------------------------------------
+def message_kind(m: MessageConfig) -> MessageKind:
+    """The link layer's ``MessageKind`` of a ``messages:`` entry (not ``position``)."""
+    fields = tuple(EnumField(f.name, tuple(f.enum)) if isinstance(f, EnumFieldConfig)
+                   else FieldSpec(f.name, f.min, f.max, f.resolution) for f in m.fields)
+    return MessageKind(m.name, fields, m.priority, m.ttl_s, m.replace == "newest",
+                       None if m.dst == "broadcast" else m.dst, m.ack, m.max_attempts,
+                       m.timeout_s)
+
+
+def position_policy(s: Scenario) -> QueuePolicy | None:
+    """The queue policy a ``messages:`` entry named ``position`` gives the own-position
+    broadcast (None: the default, FIFO at priority 0)."""
+    for m in s.messages:
+        if m.name == POSITION_KIND:
+            return QueuePolicy(m.priority, m.ttl_s, m.replace == "newest")
+    return None
+
+
+def build_messages(s: Scenario, world: World, channel: Channel) -> None:
+    """Each node's ``MessageEndpoint`` (``world.endpoints``), its periodic messages started
+    (phase from the node's stream ``phase/ID/KIND``), wired to the channel and the trace
+    hooks (acknowledged kinds follow their attempts there)."""
+    kinds = {m.name: message_kind(m) for m in s.messages if m.name != POSITION_KIND}
+    if not kinds:
+        return
+    c = s.comms
+    ids = s.agents.ids()
+    framing = Framing(c.header_bytes, c.frame_bytes, c.frames_per_packet or 1, c.ack_bytes,
+                      c.byte_rate, c.preamble_s, max_span_m(s) / sound_speed_of(c.sound_speed))
+    for node in ids:
+        sends = {m.name for m in s.messages if m.name in kinds and node in m.senders(ids)}
+        endpoint = MessageEndpoint(world.env, node, ids, world.modems[node], kinds, sends,
+                                   world.packet_ids, framing, world.hooks, s.duration)
+        world.endpoints[node] = endpoint
+        channel.handlers[node] = endpoint.deliver
+        if any(kinds[k].ack for k in sends):
+            world.hooks.on_tx.append(endpoint.on_tx)
+            world.hooks.on_drop.append(endpoint.on_drop)
+        for m in s.messages:
+            if m.name in sends and m.period_s is not None:
+                phase = (float(world.streams.get(f"phase/{node}/{m.name}").uniform(
+                    0.0, m.period_s)) if m.phase_s == "random" else float(m.phase_s))
+                endpoint.start_periodic(m.name, periodic_times(
+                    m.period_s, phase, 0.0, world.streams.get(f"traffic/{node}/{m.name}")))
 
 
 # --- outages -------------------------------------------------------------------------------
@@ -437,9 +490,11 @@ def build_world(s: Scenario, *, env: CountingEnvironment | None = None,
     mac = (MACS[c.mac.kind](c.mac, mac_context) if c.mac.kind in MACS
            else _plugin_model("mac", c.mac, mac_context))
     phases = {a.id: a.broadcast_phase for a in s.agents.list or [] if a.broadcast_phase is not None}
+    policy = position_policy(s)
     for index, node in enumerate(ids):
         modem = Modem(world.env, node, index, channel, mac, c.byte_rate, c.preamble_s,
-                      c.queue_size, world.schedule, world.hooks, end_s=s.duration)
+                      c.queue_size, world.schedule, world.hooks, end_s=s.duration,
+                      policies=None if policy is None else {POSITION_KIND: policy})
         world.modems[node] = modem
         phase_cfg = phases.get(node, c.broadcast_phase)
         phase = (float(world.streams.get(f"phase/{node}").uniform(0.0, c.broadcast_period))
@@ -477,4 +532,5 @@ def build_world(s: Scenario, *, env: CountingEnvironment | None = None,
             channel.range_noise)
         channel.ranging = ranging
         world.hooks.on_tx.append(ranging.tx)
+    build_messages(s, world, channel)
     return world

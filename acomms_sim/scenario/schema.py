@@ -642,6 +642,9 @@ class CommsConfig(Strict):
     outages: list[OutageConfig] = []
     queue_size: Annotated[int, Bounds(1, 10000, integer=True, unit="packets", why=(
         "a modem buffers at most thousands of packets"))] = 16
+    ack_bytes: Annotated[int, Bounds(1, 64, integer=True, unit="bytes", why=(
+        "an acknowledgement names one packet"))] = Field(
+        2, description="payload bytes of an ARQ acknowledgement (on air: + header_bytes)")
     phy: PhyConfig = PhyConfig()
     clocks: ClocksConfig | None = Field(
         None, description="node clocks for one-way travel-time ranging (null: no ranges)")
@@ -892,6 +895,144 @@ class OutputConfig(Strict):
         10.0, description="Hz at which states.parquet is sampled")
 
 
+# --- user-defined messages (CONTRACT.md, Additions: messages) ------------------------------
+FieldValue = Annotated[float, Bounds(-1e12, 1e12, why=(
+    "a field's bounds, in its own units: beyond any quantity a vehicle reports"))]
+FieldName = Annotated[str, AfterValidator(lambda v: _ident(v, "a field name"))]
+MessageName = Annotated[str, AfterValidator(lambda v: _ident(v, "a message name"))]
+
+
+def _ident(value: str, what: str) -> str:
+    if not NODE_ID.fullmatch(value):
+        shown = value if len(value) <= 70 else value[:67] + "..."
+        raise ValueError(f"{shown!r} is not {what} (expected a letter, then up to 63 letters, "
+                         "digits, '_', '.' or '-')")
+    return value
+
+
+class NumericFieldConfig(Strict):
+    """A bounded fixed-point field: ``ceil(log2((max - min) / resolution + 1))`` bits (DCCL)."""
+
+    name: FieldName
+    min: FieldValue
+    max: FieldValue
+    resolution: Annotated[float, Bounds(0, 1e12, lo_open=True, why=(
+        "a step within the widest bounds"))] = Field(description="the field's step")
+
+    @model_validator(mode="after")
+    def _ordered(self) -> NumericFieldConfig:
+        if self.min >= self.max:
+            raise ValueError(f"min ({self.min:g}) is not below max ({self.max:g}) (expected "
+                             "min < max)")
+        if self.resolution > self.max - self.min:
+            raise ValueError(f"resolution {self.resolution:g} is larger than the range "
+                             f"max - min = {self.max - self.min:g} (expected resolution <= "
+                             "max - min)")
+        return self
+
+
+class EnumFieldConfig(Strict):
+    """An enumerated field: ``ceil(log2(len(enum)))`` bits (DCCL's enumeration codec)."""
+
+    name: FieldName
+    enum: Annotated[list[Annotated[str, Field(min_length=1, max_length=200)]],
+                    Field(max_length=65536)]
+
+    @field_validator("enum")
+    @classmethod
+    def _values(cls, v: list[str]) -> list[str]:
+        if not v:
+            raise ValueError("the enum is empty (expected at least one value)")
+        dup = sorted({x for x in v if v.count(x) > 1})
+        if dup:
+            raise ValueError(f"enum values repeat: {dup} (expected each value once)")
+        return v
+
+
+def _field_tag(v: Any) -> str:
+    has = v.keys() if isinstance(v, dict) else vars(v) if isinstance(v, BaseModel) else ()
+    return "enum" if "enum" in has else "numeric"
+
+
+MessageFieldConfig = Annotated[
+    Annotated[NumericFieldConfig, Tag("numeric")] | Annotated[EnumFieldConfig, Tag("enum")],
+    Discriminator(_field_tag)]
+
+POSITION_KIND = "position"
+"""The built-in own-position broadcast: a ``messages:`` entry of this name sets its queue
+policy only (its fields are ``comms.message_encoding``'s, its period ``broadcast_period``)."""
+RESERVED_KINDS = ("ack",)
+"""Kinds a message may not be called (ARQ's acknowledgements)."""
+POSITION_KEYS = frozenset({"name", "priority", "ttl_s", "replace"})
+
+
+class MessageConfig(Strict):
+    """A message type, DCCL-style: bit-packed bounded fields, sent periodically or on demand,
+    queued by priority, ttl and replacement (Goby's queue), optionally acknowledged (ARQ)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid", populate_by_name=True,
+                              serialize_by_alias=True)
+
+    name: MessageName
+    fields: list[MessageFieldConfig] = Field([], max_length=1000)
+    from_: Literal["all"] | NodeId | list[NodeId] = Field(
+        "all", alias="from", description="the nodes that send it: all, an ID or [IDs]")
+    period_s: PeriodS | None = Field(None, description="s between messages (or on_demand)")
+    on_demand: bool = Field(False, description="sent by the agent (MessageEndpoint.send)")
+    phase_s: TimeS | Literal["random"] = Field(
+        "random", description="s of the first periodic message; random: U[0, period_s)")
+    priority: Annotated[float, Bounds(-1e6, 1e6, why="a rank among message kinds")] = Field(
+        0.0, description="the queue sends the highest first (position: 0)")
+    ttl_s: PeriodS | None = Field(
+        None, description="s after generation at which a queued message is dropped")
+    replace: Literal["newest", "none"] = Field(
+        "none", description="newest: a new message replaces the queued one of its kind")
+    dst: Literal["broadcast"] | NodeId = "broadcast"
+    ack: bool = Field(False, description="acknowledged delivery (stop-and-wait ARQ)")
+    max_attempts: Annotated[int, Bounds(1, 100, integer=True, why=(
+        "ARQ gives up long before 100 transmissions"))] = 4
+    timeout_s: PeriodS | None = Field(
+        None, description="s to wait for an ACK; null: 2 x largest delay + both airtimes")
+
+    @model_validator(mode="after")
+    def _consistent(self) -> MessageConfig:
+        if self.name == POSITION_KIND:
+            # by value, not by the keys given: the resolved scenario writes every default
+            changed = [k for k, f in type(self).model_fields.items()
+                       if k not in POSITION_KEYS and getattr(self, k) != f.default]
+            if changed:
+                bad = "from" if changed[0] == "from_" else changed[0]
+                raise ValueError(f"the built-in position message takes only priority, ttl_s "
+                                 f"and replace, not {bad} (expected its fields from "
+                                 "comms.message_encoding and its period from "
+                                 "comms.broadcast_period)")
+            return self
+        if self.name in RESERVED_KINDS:
+            raise ValueError(f"{self.name!r} is reserved for acknowledgements (expected "
+                             "another name)")
+        if not self.fields:
+            raise ValueError("a message needs fields (expected fields: [{name, min, max, "
+                             "resolution} | {name, enum: [...]}, ...])")
+        names = [f.name for f in self.fields]
+        dup = sorted({n for n in names if names.count(n) > 1})
+        if dup:
+            raise ValueError(f"field names repeat: {dup} (expected each name once)")
+        if (self.period_s is None) == (not self.on_demand):
+            raise ValueError("give exactly one of period_s and on_demand: true (expected "
+                             "period_s: S or on_demand: true)")
+        if self.ack and self.dst == "broadcast":
+            raise ValueError("ack: true on a broadcast (expected dst: ID, one node that "
+                             "acknowledges, or ack: false)")
+        return self
+
+    def senders(self, ids: builtins.list[str]) -> builtins.list[str]:
+        """The nodes that send it, in agent order (``all`` leaves out its destination)."""
+        if self.from_ == "all":
+            return [i for i in ids if i != self.dst]
+        wanted = {self.from_} if isinstance(self.from_, str) else set(self.from_)
+        return [i for i in ids if i in wanted]
+
+
 class Scenario(Strict):
     """A whole scenario file."""
 
@@ -909,6 +1050,8 @@ class Scenario(Strict):
     sensing: SensingConfig = SensingConfig()
     formation: FormationConfig = FormationConfig()
     comms: CommsConfig = CommsConfig()
+    messages: list[MessageConfig] = Field([], max_length=1000, description=(
+        "user-defined message kinds (DCCL-style fields; Goby queue semantics; ARQ)"))
     output: OutputConfig = OutputConfig()
 
 
@@ -941,6 +1084,18 @@ def unknown_nodes(data: Any) -> list[tuple[Loc, str]]:
         return []
     hint = f"(expected one of {', '.join(ids)})"
     out: list[tuple[Loc, str]] = []
+    messages = data.get("messages")
+    for i, m in enumerate(messages if isinstance(messages, list) else []):
+        if not isinstance(m, dict):
+            continue
+        dst = m.get("dst")
+        if isinstance(dst, str) and dst != "broadcast" and dst not in ids:
+            out.append((("messages", i, "dst"), f"unknown node {dst!r} {hint}"))
+        src = m.get("from")
+        for j, name in (enumerate(src) if isinstance(src, list) else [(None, src)]):
+            if isinstance(name, str) and name != "all" and name not in ids:
+                out.append((("messages", i, "from") + (() if j is None else (j,)),
+                            f"unknown node {name!r} {hint}"))
     for section, keys in (("links", ("src", "dst")), ("dropouts", ("node",))):
         items = comms.get(section)
         for i, item in enumerate(items if isinstance(items, list) else []):
@@ -1007,6 +1162,9 @@ def cross_check(s: Scenario) -> tuple[list[tuple[Loc, str]], list[tuple[Loc, str
                 f"{MAX_OUTAGE_WINDOWS}: longer mean_on_s / mean_off_s)")))
     errors.extend(_rate_checks(s))
     errors.extend(_ranging_checks(s))
+    message_errors, message_warnings = _message_checks(s)
+    errors.extend(message_errors)
+    warnings.extend(message_warnings)
     size = encoded_size_bytes(c.message_encoding)
     if c.message_encoding == "compact":
         from acomms_sim.link.packet import POSITION_FIELDS
@@ -1138,6 +1296,60 @@ def _rate_checks(s: Scenario) -> list[tuple[Loc, str]]:
                 f"of control periods (expected a multiple of 1/control.rate_hz = "
                 f"{1 / rate:g} s for the closed_loop motion model)")))
     return out + _vehicle_problems(s.vehicle, s.control) + _target_in_message(s)
+
+
+def message_kinds_size(m: MessageConfig) -> tuple[int, int]:
+    """(bits, bytes) of a message kind's encoded fields (DCCL: ceil(log2(steps + 1)) bits per
+    bounded field, ceil(log2(n)) per enumeration; padded to whole bytes)."""
+    from acomms_sim.link.packet import EnumField, FieldSpec
+
+    bits = sum((EnumField(f.name, tuple(f.enum)) if isinstance(f, EnumFieldConfig)
+                else FieldSpec(f.name, f.min, f.max, f.resolution)).bits for f in m.fields)
+    return bits, (bits + 7) // 8
+
+
+def _message_checks(s: Scenario) -> tuple[list[tuple[Loc, str]], list[tuple[Loc, str]]]:
+    """The ``messages:`` list against the nodes and the modem: names once each, senders that
+    exist and do not send to themselves, a message that fits the modem's packet, and ARQ
+    under a slotted MAC (whose ACK waits for a slot: the default timeout is too short)."""
+    errors: list[tuple[Loc, str]] = []
+    warnings: list[tuple[Loc, str]] = []
+    ids = s.agents.ids()
+    c = s.comms
+    first: dict[str, int] = {}
+    room = None if c.frame_bytes is None else c.frame_bytes * (c.frames_per_packet or 1)
+    for i, m in enumerate(s.messages):
+        if m.name in first:
+            errors.append((("messages", i, "name"), (
+                f"a second message called {m.name!r} (expected each name once; the first is "
+                f"messages.{first[m.name]})")))
+            continue
+        first[m.name] = i
+        if m.name == POSITION_KIND:
+            continue
+        if m.dst != "broadcast" and m.from_ != "all":
+            listed = [m.from_] if isinstance(m.from_, str) else m.from_
+            if m.dst in listed:
+                errors.append((("messages", i, "from"), (
+                    f"{m.dst} is the message's dst and also sends it (expected from: without "
+                    f"{m.dst}: a node does not send to itself)")))
+        if not m.senders(ids):
+            errors.append((("messages", i, "from"), "no node sends it (expected from: all, "
+                                                    "an ID or [IDs] other than its dst)"))
+        bits, size = message_kinds_size(m)
+        if room is not None and size > room:
+            frames = c.frames_per_packet or 1
+            where = (f"a {c.frame_bytes}-byte frame" if frames == 1 else
+                     f"a packet of {frames} {c.frame_bytes}-byte frames")
+            errors.append((("messages", i, "fields"), (
+                f"the message is {bits} bits = {size} bytes and does not fit {where} (expected "
+                f"at most {room} bytes: fewer or coarser fields, or a larger comms.frame_bytes)"
+            )))
+        if m.ack and m.timeout_s is None and c.mac.kind in ("tdma", "slotted_aloha"):
+            warnings.append((("messages", i, "ack"), (
+                f"with mac {c.mac.kind} the ACK waits for its sender's slot, longer than the "
+                "default timeout (2 x largest delay + both airtimes): set timeout_s")))
+    return errors, warnings
 
 
 def _target_in_message(s: Scenario) -> list[tuple[Loc, str]]:

@@ -58,20 +58,23 @@ COLUMNS: dict[str, str] = {
     "frames": "Int64",
     "frames_ok": "Int64",
     "range_m": "float64",
+    "attempt": "Int64",
 }
 """Frame columns, in order, with their pandas dtypes."""
 
 CATEGORICAL = ("ev", "src", "dst", "msg", "outcome", "cause")
 REQUIRED = ("t", "ev", "pkt", "src")
 FIELDS_BY_EVENT: dict[str, tuple[str, ...]] = {
-    "tx": ("t", "ev", "pkt", "src", "bytes", "t_end", "msg", "t_gen"),
+    "tx": ("t", "ev", "pkt", "src", "bytes", "t_end", "msg", "t_gen", "dst", "attempt"),
     "rx": ("t", "ev", "pkt", "src", "dst", "t_start", "dist_m", "delay_s", "outcome", "cause",
            "snr_db", "frames", "frames_ok", "range_m"),
     "drop": ("t", "ev", "pkt", "src", "cause", "bytes"),
 }
 """The fields each record type carries, in the order the writer puts them."""
 
-OPTIONAL_FIELDS: frozenset[str] = frozenset({"frames", "frames_ok", "range_m"})
+OPTIONAL_FIELDS: frozenset[str] = frozenset({"frames", "frames_ok", "range_m", "attempt"})
+TX_OPTIONAL: frozenset[str] = frozenset({"dst", "attempt"})
+"""A ``tx`` record's fields that only unicast packets (``dst``) and ARQ attempts carry."""
 """Fields the writer puts only where they apply (frame errors in force, ranging on): a record
 rebuilt from a frame leaves them out where they are missing, as the writer did."""
 
@@ -723,14 +726,16 @@ def to_records(frame: pd.DataFrame) -> Iterator[dict[str, Any]]:
     cols = list(frame.columns)
     for row in frame.itertuples(index=False, name=None):
         values = dict(zip(cols, row, strict=True))
-        fields = FIELDS_BY_EVENT.get(str(values["ev"]), tuple(cols))
+        ev = str(values["ev"])
+        fields = FIELDS_BY_EVENT.get(ev, tuple(cols))
+        optional = OPTIONAL_FIELDS | TX_OPTIONAL if ev == "tx" else OPTIONAL_FIELDS
         rec: dict[str, Any] = {}
         for name in fields:
             if name not in values:
                 continue
             v = values[name]
             if v is None or v is pd.NA or (isinstance(v, float) and np.isnan(v)):
-                if name in OPTIONAL_FIELDS:
+                if name in optional:
                     continue
                 v = None
             elif isinstance(v, np.integer):

@@ -101,9 +101,13 @@ class JsonlSink:
             self._last_flush = now
 
     def tx(self, r: TxRecord) -> None:
+        # a unicast packet names its destination, an ARQ attempt its number (neither is
+        # written otherwise, so traces without them are as they always were)
+        tail = ("" if r.dst is None else f', "dst": {self._n(r.dst)}') + (
+            "" if r.attempt is None else f', "attempt": {r.attempt}')
         self._write(f'{{"t": {_f(r.t)}, "ev": "tx", "pkt": {r.pkt}, "src": {self._n(r.src)}, '
                     f'"bytes": {r.bytes}, "t_end": {_f(r.t_end)}, "msg": {json.dumps(r.msg)}, '
-                    f'"t_gen": {_f(r.t_gen)}}}\n')
+                    f'"t_gen": {_f(r.t_gen)}{tail}}}\n')
 
     def rx(self, r: RxRecord) -> None:
         cause = "null" if r.cause is None else f'"{r.cause}"'
