@@ -317,7 +317,7 @@ def _run_into(s: Scenario, out_dir: Path | None, *,
     if out_dir is not None:
         write_text_atomic(out_dir / "scenario.resolved.yaml", dump_resolved(s))
     world = build_world(s, **(build_options or {}))
-    counter = CommsCounter(world.nodes, s.duration)
+    counter = CommsCounter(world.nodes, s.duration, header_bytes=s.comms.header_bytes)
     world.hooks.subscribe(counter)
     memory: MemorySink | None = None
     sink: JsonlSink | None = None

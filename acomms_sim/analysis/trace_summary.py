@@ -46,7 +46,8 @@ from acomms_sim.trace.read import (
 if TYPE_CHECKING:
     import networkx as nx
 
-SUMMARY_COLUMNS = ("t", "ev", "pkt", "src", "dst", "t_end", "t_gen", "outcome", "cause")
+SUMMARY_COLUMNS = ("t", "ev", "pkt", "src", "dst", "bytes", "t_end", "msg", "t_gen", "outcome",
+                   "cause", "attempt")
 """The trace columns :func:`summarize` needs."""
 
 SUMMARY_SCHEMA = "acomms-sim.trace-summary/1"
@@ -403,6 +404,78 @@ def connectivity(records: pd.DataFrame, header: Mapping[str, Any], *,
     return {"k_periods": float(k_periods), **out}
 
 
+def kind_rows(records: pd.DataFrame, header: Mapping[str, Any]) -> list[dict[str, Any]]:
+    """The figures of each message kind (``msg``): the ``kinds`` of the summary.
+
+    Per kind: ``tx`` (packets on air, ARQ attempts included), ``retransmissions`` (attempts
+    after the first), ``receptions``, ``delivered``, ``pdr``, ``messages_delivered`` (each
+    message counted once per node it was for: every other node for a broadcast, its ``dst``
+    for a unicast), their latency (``latency_mean_s``, ``latency_p95_s``: the first such
+    delivery's ``t`` minus the message's ``t_gen``, retries included), ``goodput_bps`` (their
+    payload bits, ``bytes - header_bytes``, per second of the run) and ``drops`` (cause ->
+    count; a drop record without ``msg`` is the own-position broadcast's). The same
+    definitions as metrics.json's ``comms.by_kind``.
+    """
+    if "msg" not in records.columns or not len(records):
+        return []
+    ev = records["ev"].astype(object).to_numpy()
+    tx = records[ev == "tx"]
+    first = ~tx["pkt"].duplicated().to_numpy()
+    pkts = tx["pkt"].to_numpy()[first]
+    msg_tx = tx["msg"].astype(object).to_numpy()
+    index = pd.Index(pkts)
+    kind_of = msg_tx[first]
+    gen = tx["t_gen"].to_numpy(dtype=float) if "t_gen" in tx.columns else tx["t"].to_numpy()
+    gen_of = np.where(np.isnan(gen), tx["t"].to_numpy(dtype=float), gen)[first]
+    dst_of = (tx["dst"].astype(object).to_numpy()[first] if "dst" in tx.columns
+              else np.full(len(pkts), None, dtype=object))
+    header_bytes = int(header.get("header_bytes") or 0)
+    payload_of = (tx["bytes"].to_numpy(dtype=float, na_value=np.nan)[first] - header_bytes
+                  if "bytes" in tx.columns else np.zeros(len(pkts)))
+    rx = records[ev == "rx"]
+    at = index.get_indexer(rx["pkt"].to_numpy())
+    known = at >= 0
+    rx, at = rx[known], at[known]
+    ok = (rx["outcome"].astype(object) == "delivered").to_numpy()
+    rx_dst = rx["dst"].astype(object).to_numpy()
+    drops = records[ev == "drop"]
+    drop_msg = (drops["msg"].astype(object).fillna("position").to_numpy() if len(drops)
+                else np.array([], dtype=object))
+    duration = run_duration(header, records)
+    attempts = (tx["attempt"].to_numpy(dtype=float, na_value=np.nan)
+                if "attempt" in tx.columns else np.full(len(tx), np.nan))
+    rows = []
+    for kind in sorted({str(k) for k in msg_tx} | {str(k) for k in drop_msg}):
+        mine_tx = msg_tx == kind
+        mine_rx = kind_of[at] == kind
+        n_rx, n_ok = int(mine_rx.sum()), int((mine_rx & ok).sum())
+        # first deliveries to the node(s) each message was for
+        sel = mine_rx & ok
+        d_at, d_dst, d_t = at[sel], rx_dst[sel], rx["t"].to_numpy(dtype=float)[sel]
+        meant = np.array([dst_of[i] is None or (isinstance(dst_of[i], float)
+                                                 and np.isnan(dst_of[i])) or dst_of[i] == d
+                          for i, d in zip(d_at, d_dst, strict=True)], dtype=bool)
+        pairs = pd.DataFrame({"at": d_at[meant], "dst": d_dst[meant], "t": d_t[meant]})
+        pairs = pairs.sort_values("t", kind="stable").drop_duplicates(["at", "dst"])
+        lat = pairs["t"].to_numpy() - gen_of[pairs["at"].to_numpy(dtype=int)]
+        payload = float(np.nansum(payload_of[pairs["at"].to_numpy(dtype=int)]))
+        causes = drops["cause"].astype(object).to_numpy()[drop_msg == kind]
+        counts: dict[str, int] = {}
+        for c in causes:
+            counts[str(c)] = counts.get(str(c), 0) + 1
+        rows.append({
+            "msg": kind, "tx": int(mine_tx.sum()),
+            "retransmissions": int(np.sum(attempts[mine_tx] > 1)),
+            "receptions": n_rx, "delivered": n_ok, "pdr": n_ok / n_rx if n_rx else 0.0,
+            "messages_delivered": int(len(pairs)),
+            "latency_mean_s": float(lat.mean()) if lat.size else None,
+            "latency_p95_s": float(np.percentile(lat, 95)) if lat.size else None,
+            "goodput_bps": 8.0 * payload / duration if duration > 0 else 0.0,
+            "drops": dict(sorted(counts.items())),
+        })
+    return rows
+
+
 def _lost_dict(counts: np.ndarray, causes: Sequence[str]) -> dict[str, int]:
     return {c: int(k) for c, k in zip(causes, counts, strict=True) if k}
 
@@ -571,6 +644,7 @@ def summarize(records: pd.DataFrame, header: Mapping[str, Any], *,
         "links": links,
         "nodes": node_rows,
         "totals": totals,
+        "kinds": kind_rows(records, header),
         "connectivity": {"k_periods": float(k_periods), "window_s": conn["window_s"],
                          "connected_share": conn["connected_share"],
                          "strongly_connected_share": conn["strongly_connected_share"]},

@@ -116,6 +116,20 @@ def render_summary(s: dict[str, Any]) -> None:
                       _fmt(nd.get("disconnected_s"), 1), str(nd.get("receptions", "")),
                       str(nd.get("delivered", "")))
     con.print(nodes)
+    kinds = s.get("kinds") or []
+    if [k["msg"] for k in kinds] not in ([], ["position"]):  # user messages, ACKs
+        table = Table(title="Message kinds", title_justify="left")
+        for name in ("msg", "tx", "retransmissions", "receptions", "delivered", "PDR",
+                     "messages delivered", "latency mean s", "p95 s", "goodput bit/s",
+                     "drops"):
+            table.add_column(name, justify="left" if name in ("msg", "drops") else "right")
+        for k in kinds:
+            table.add_row(k["msg"], str(k["tx"]), str(k["retransmissions"]),
+                          str(k["receptions"]), str(k["delivered"]), f"{k['pdr']:.3f}",
+                          str(k["messages_delivered"]), _fmt(k["latency_mean_s"]),
+                          _fmt(k["latency_p95_s"]), _fmt(k["goodput_bps"], 1),
+                          _fmt_counts(k["drops"]))
+        con.print(table)
     tot = s["totals"]
     con.print(f"Totals: {tot['tx']} packets on air, {tot['receptions']} receptions, "
               f"{tot['delivered']} delivered (PDR {tot['pdr']:.3f}); lost: "

@@ -438,7 +438,7 @@ class MessageEndpoint:
 
     def _drop(self, packet: Packet, cause: str) -> None:
         self.hooks.drop(DropRecord(self.env.now, packet.id, self.node, cause,
-                                   packet.bytes_on_air))
+                                   packet.bytes_on_air, packet.kind))
 
     def _finish(self, flight: _InFlight) -> None:
         """The message in flight is done with (acknowledged or given up): send the next."""

@@ -145,19 +145,21 @@ class Modem:
             for i, old in enumerate(queue):
                 if old.kind == packet.kind and old.dst == packet.dst:
                     queue[i] = packet
-                    self.hooks.drop(DropRecord(self.env.now, old.id, self.node_id, "replaced",
-                                               old.bytes_on_air))
+                    self._drop(old, "replaced")
                     self._arm_ttl(packet, policy)
                     return
         if len(self.queue) >= self.queue_size:
-            self.hooks.drop(DropRecord(self.env.now, packet.id, self.node_id, "queue_full",
-                                       packet.bytes_on_air))
+            self._drop(packet, "queue_full")
             return
         self.queue.append(packet)
         if policy is not None:
             self._arm_ttl(packet, policy)
         if not self.busy:
             self._request()
+
+    def _drop(self, packet: Packet, cause: str) -> None:
+        self.hooks.drop(DropRecord(self.env.now, packet.id, self.node_id, cause,
+                                   packet.bytes_on_air, packet.kind))
 
     def _arm_ttl(self, packet: Packet, policy: QueuePolicy) -> None:
         if policy.ttl_s is None:
@@ -170,8 +172,7 @@ class Modem:
         for i, queued in enumerate(self.queue):
             if queued is packet:
                 del self.queue[i]
-                self.hooks.drop(DropRecord(self.env.now, packet.id, self.node_id,
-                                           "ttl_expired", packet.bytes_on_air))
+                self._drop(packet, "ttl_expired")
                 return
 
     def _best(self) -> int:
@@ -227,8 +228,7 @@ class Modem:
             if verdict is None or verdict > 0.0:
                 if verdict is None:
                     packet = self._pop()
-                    self.hooks.drop(DropRecord(now, packet.id, self.node_id, "channel_busy",
-                                               packet.bytes_on_air))
+                    self._drop(packet, "channel_busy")
                     self._idle()
                 elif now + verdict >= self.end_s:
                     self.busy = False  # the run ends during the backoff: it stays queued
@@ -238,8 +238,7 @@ class Modem:
         self._attempt = 0
         packet = self._pop()
         if self.schedule and self.schedule.tx_blocked(self.node_id, now):
-            self.hooks.drop(DropRecord(now, packet.id, self.node_id, "tx_dropout",
-                                       packet.bytes_on_air))
+            self._drop(packet, "tx_dropout")
             self._idle()
             return
         self.env.timeout(self._on_air(packet, now)).callbacks.append(self._finish)

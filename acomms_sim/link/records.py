@@ -78,3 +78,5 @@ class DropRecord:
     src: str
     cause: str
     bytes: int
+    msg: str | None = None
+    """The packet's message kind (written to the trace for every kind but ``position``)."""

@@ -68,13 +68,16 @@ FIELDS_BY_EVENT: dict[str, tuple[str, ...]] = {
     "tx": ("t", "ev", "pkt", "src", "bytes", "t_end", "msg", "t_gen", "dst", "attempt"),
     "rx": ("t", "ev", "pkt", "src", "dst", "t_start", "dist_m", "delay_s", "outcome", "cause",
            "snr_db", "frames", "frames_ok", "range_m"),
-    "drop": ("t", "ev", "pkt", "src", "cause", "bytes"),
+    "drop": ("t", "ev", "pkt", "src", "cause", "bytes", "msg"),
 }
 """The fields each record type carries, in the order the writer puts them."""
 
 OPTIONAL_FIELDS: frozenset[str] = frozenset({"frames", "frames_ok", "range_m", "attempt"})
-TX_OPTIONAL: frozenset[str] = frozenset({"dst", "attempt"})
-"""A ``tx`` record's fields that only unicast packets (``dst``) and ARQ attempts carry."""
+OPTIONAL_BY_EVENT: dict[str, frozenset[str]] = {
+    "tx": OPTIONAL_FIELDS | {"dst", "attempt"}, "drop": OPTIONAL_FIELDS | {"msg"}}
+"""Per record type, the fields the writer leaves out where they do not apply: a ``tx``'s
+``dst`` (unicast packets only) and ``attempt`` (ARQ only), a ``drop``'s ``msg`` (left out for
+the own-position broadcast)."""
 """Fields the writer puts only where they apply (frame errors in force, ranging on): a record
 rebuilt from a frame leaves them out where they are missing, as the writer did."""
 
@@ -710,10 +713,20 @@ def select(records: pd.DataFrame, *, src: Iterable[str] | None = None,
 
 
 def packet_kinds(records: pd.DataFrame, into: dict[int, str] | None = None) -> dict[int, str]:
-    """pkt -> message kind (``msg``) of the ``tx`` records in ``records`` (added to ``into``)."""
+    """pkt -> message kind (``msg``) of the ``tx`` and ``drop`` records in ``records`` (added
+    to ``into``); a ``drop`` without ``msg`` (of a packet never on air) is the own-position
+    broadcast's."""
     out = {} if into is None else into
-    tx = records[(records["ev"] == "tx").to_numpy()]
-    if "msg" in tx.columns and len(tx):
+    if "msg" not in records.columns:
+        return out
+    ev = records["ev"]
+    drops = records[(ev == "drop").to_numpy()]
+    if len(drops):
+        kinds = drops["msg"].astype(object).fillna("position").tolist()
+        for pkt, kind in zip(drops["pkt"].tolist(), kinds, strict=True):
+            out.setdefault(pkt, kind)
+    tx = records[(ev == "tx").to_numpy()]
+    if len(tx):
         out.update(zip(tx["pkt"].tolist(), tx["msg"].astype(object).tolist(), strict=True))
     return out
 
@@ -728,7 +741,7 @@ def to_records(frame: pd.DataFrame) -> Iterator[dict[str, Any]]:
         values = dict(zip(cols, row, strict=True))
         ev = str(values["ev"])
         fields = FIELDS_BY_EVENT.get(ev, tuple(cols))
-        optional = OPTIONAL_FIELDS | TX_OPTIONAL if ev == "tx" else OPTIONAL_FIELDS
+        optional = OPTIONAL_BY_EVENT.get(ev, OPTIONAL_FIELDS)
         rec: dict[str, Any] = {}
         for name in fields:
             if name not in values:

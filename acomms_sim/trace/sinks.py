@@ -15,6 +15,7 @@ import json
 import math
 import time
 from collections import Counter, defaultdict
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any
 
@@ -130,8 +131,11 @@ class JsonlSink:
                     + ('}\n' if r.range_m is None else f', "range_m": {_f(r.range_m)}}}\n'))
 
     def drop(self, r: DropRecord) -> None:
+        # the kind is written for every kind but the own-position broadcast (traces without
+        # user messages are as they always were)
+        msg = "" if r.msg is None or r.msg == "position" else f', "msg": {json.dumps(r.msg)}'
         self._write(f'{{"t": {_f(r.t)}, "ev": "drop", "pkt": {r.pkt}, "src": {self._n(r.src)}, '
-                    f'"cause": "{r.cause}", "bytes": {r.bytes}}}\n')
+                    f'"cause": "{r.cause}", "bytes": {r.bytes}{msg}}}\n')
 
     def flush(self) -> None:
         """Write out what is gathered and flush the file."""
@@ -170,6 +174,42 @@ class MemorySink:
         self.drops.append(r)
 
 
+@dataclass
+class KindCounter:
+    """The running figures of one message kind (``comms.by_kind`` in metrics.json)."""
+
+    packets_sent: int = 0
+    retransmissions: int = 0
+    receptions: int = 0
+    delivered: int = 0
+    messages_delivered: int = 0
+    payload_bytes_delivered: int = 0
+    latency_sum_s: float = 0.0
+    latency_max_s: float | None = None
+    drops: Counter[str] = field(default_factory=Counter)
+
+    def deliver(self, latency_s: float, payload_bytes: int) -> None:
+        self.messages_delivered += 1
+        self.payload_bytes_delivered += payload_bytes
+        self.latency_sum_s += latency_s
+        if self.latency_max_s is None or latency_s > self.latency_max_s:
+            self.latency_max_s = latency_s
+
+    def as_dict(self, duration: float) -> dict[str, Any]:
+        n = self.messages_delivered
+        return {
+            "packets_sent": self.packets_sent, "retransmissions": self.retransmissions,
+            "receptions": self.receptions, "delivered": self.delivered,
+            "pdr": self.delivered / self.receptions if self.receptions else 0.0,
+            "messages_delivered": n,
+            "latency_mean_s": self.latency_sum_s / n if n else None,
+            "latency_max_s": self.latency_max_s,
+            "goodput_bps": 8.0 * self.payload_bytes_delivered / duration if duration > 0
+            else 0.0,
+            "drops_by_cause": dict(sorted(self.drops.items())),
+        }
+
+
 class CommsCounter:
     """Running totals for the ``comms`` section of metrics.json (CONTRACT.md).
 
@@ -179,16 +219,29 @@ class CommsCounter:
     knowing each other's initial state), averaged exactly over ``[0, duration]`` and over ordered
     pairs. Channel utilisation is the total airtime divided by the duration.
 
+    Per message kind (``by_kind``, see :class:`KindCounter`): the packets it put on air, its
+    retransmissions (ARQ attempts after the first), receptions and deliveries, and what its
+    messages achieved: a message counts as delivered once to each node it was for (every other
+    node for a broadcast, its ``dst`` for a unicast, however many attempts reached it); its
+    delivery latency is that first delivery's time minus its generation, retries included;
+    goodput is the payload bits (``bytes - header_bytes``) of those deliveries per second.
+
     Parameters
     ----------
     nodes : list of str
     duration : float
         s, the run's length (AoI and utilisation are over ``[0, duration]``).
+    header_bytes : int
+        Bytes of every packet that are not payload (goodput leaves them out).
     """
 
-    def __init__(self, nodes: list[str], duration: float) -> None:
+    def __init__(self, nodes: list[str], duration: float, header_bytes: int = 0) -> None:
         self.nodes = list(nodes)
         self.duration = float(duration)
+        self.header_bytes = int(header_bytes)
+        self.kinds: dict[str, KindCounter] = {}
+        self._packet: dict[int, tuple[KindCounter, str | None, int]] = {}
+        self._unicast_done: set[int] = set()
         self.packets_sent = 0
         self.receptions = 0
         self.delivered = 0
@@ -202,22 +255,44 @@ class CommsCounter:
         # (dst, src) -> [time of last change of g, g, integral of g up to that time]
         self._aoi: dict[tuple[str, str], list[float]] = defaultdict(lambda: [0.0, 0.0, 0.0])
 
+    def _kind(self, msg: str) -> KindCounter:
+        k = self.kinds.get(msg)
+        if k is None:
+            k = self.kinds[msg] = KindCounter()
+        return k
+
     def tx(self, r: TxRecord) -> None:
         self.packets_sent += 1
         self.airtime_s += r.t_end - r.t
+        kind = self._kind(r.msg)
+        kind.packets_sent += 1
+        if r.attempt is not None and r.attempt > 1:
+            kind.retransmissions += 1
         if self._fanout:
             self._t_gen[r.pkt] = r.t_gen
             self._pending[r.pkt] = self._fanout
+            self._packet[r.pkt] = (kind, r.dst, r.bytes - self.header_bytes)
 
     def rx(self, r: RxRecord) -> None:
         self.receptions += 1
         t_gen = self._t_gen.get(r.pkt, r.t_start - r.delay_s)
+        packet = self._packet.get(r.pkt)
         left = self._pending.get(r.pkt, 1) - 1
         if left <= 0:
             self._pending.pop(r.pkt, None)
             self._t_gen.pop(r.pkt, None)
+            self._packet.pop(r.pkt, None)
         else:
             self._pending[r.pkt] = left
+        if packet is not None:
+            kind, dst, payload = packet
+            kind.receptions += 1
+            if r.cause is None:
+                kind.delivered += 1
+                if dst is None or (dst == r.dst and r.pkt not in self._unicast_done):
+                    if dst is not None:
+                        self._unicast_done.add(r.pkt)
+                    kind.deliver(r.t - t_gen, payload)
         if r.cause is not None:
             self.lost_by_cause[r.cause] += 1
             return
@@ -231,6 +306,7 @@ class CommsCounter:
 
     def drop(self, r: DropRecord) -> None:
         self.drops_by_cause[r.cause] += 1
+        self._kind(r.msg or "position").drops[r.cause] += 1
 
     def aoi_mean_s(self) -> float | None:
         """Mean age of information over ordered pairs and ``[0, duration]``."""
@@ -257,4 +333,5 @@ class CommsCounter:
             "latency_mean_s": self._latency_sum / self.delivered if self.delivered else None,
             "aoi_mean_s": self.aoi_mean_s(),
             "channel_utilization": self.airtime_s / self.duration if self.duration > 0 else 0.0,
+            "by_kind": {name: k.as_dict(self.duration) for name, k in sorted(self.kinds.items())},
         }
