@@ -21,7 +21,8 @@ def plugins(
                                           "{kind: [{name, origin, version, value}, ...]}.")
                        ] = False,
 ) -> None:
-    """List every model name per kind (strategy, loss, mac, path_loss, noise) with where it
+    """List every model name per kind (strategy, loss, mac, path_loss, noise, encoding,
+    traffic) with where it
     comes from: built-in, or the distribution whose entry point registered it. Any kind also
     takes MODULE:ATTR in a scenario (docs/extending.md)."""
     from acomms_sim.scenario.plugins import KINDS, available

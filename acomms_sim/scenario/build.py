@@ -9,7 +9,7 @@ the models themselves (``acomms_sim.link``), the schema (``schema.py``) or runni
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -157,6 +157,19 @@ ENCODINGS: dict[str, Callable[[], Encoding]] = {
     "compact": CompactEncoding,
     "float64": Float64Encoding,
 }
+"""``comms.message_encoding`` -> the own-position broadcast's encoding (a plug-in: any
+``MODULE:ATTR`` or ``acomms_sim.encodings`` entry point keeping ``Encoding``)."""
+
+TRAFFIC: dict[str, Callable[[float, float, float, np.random.Generator], Iterator[float]]] = {
+    "periodic": periodic_times,
+    "poisson": lambda period, phase, jitter, rng: poisson_times(period, phase, rng),
+}
+"""``comms.traffic`` -> ``(period_s, phase_s, jitter_s, rng) -> generation times``."""
+
+
+def encoding_of(name: str) -> Encoding:
+    """The own-position encoding ``name`` names (built-in or plug-in)."""
+    return ENCODINGS[name]() if name in ENCODINGS else _named("encoding", name)()
 
 COLLISIONS: dict[object, str] = {True: "all", False: "none", "sinr": "sinr",
                                  "lock_on": "lock_on"}
@@ -464,7 +477,7 @@ def build_world(s: Scenario, *, env: CountingEnvironment | None = None,
         world.starters.insert(0, monitor.start)
 
     c = s.comms
-    encoding = ENCODINGS[c.message_encoding]()
+    encoding = encoding_of(c.message_encoding)
     losses, _ = link_losses(s, world.streams)
     clocks = None if c.clocks is None else draw_clocks(
         ids, c.clocks.offset_s_std, c.clocks.drift_ppm_std, world.streams.get)
@@ -500,8 +513,8 @@ def build_world(s: Scenario, *, env: CountingEnvironment | None = None,
         phase = (float(world.streams.get(f"phase/{node}").uniform(0.0, c.broadcast_period))
                  if phase_cfg == "random" else float(phase_cfg))
         rng = world.streams.get(f"traffic/{node}")
-        times = (periodic_times(c.broadcast_period, phase, c.jitter, rng)
-                 if c.traffic == "periodic" else poisson_times(c.broadcast_period, phase, rng))
+        traffic = TRAFFIC.get(c.traffic) or _named("traffic", c.traffic)
+        times = traffic(c.broadcast_period, phase, c.jitter, rng)
         if fleet is not None and node in fleet.index:
             message_of = fleet.message_of(node)
             channel.receivers[node] = fleet.receiver(node)

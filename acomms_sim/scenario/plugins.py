@@ -43,6 +43,13 @@ The contracts (checked when the scenario is loaded, so a wrong object is a locat
 - **agent** (behaviour): a subclass of :class:`acomms_sim.agent.behaviour.base.Behaviour`
   with a ``Params`` pydantic model (the behaviour mapping's other keys), built as
   ``cls(params)`` once per agent and run as that agent's process.
+- **encoding** (``comms.message_encoding``): a class (or factory) called with no arguments,
+  whose instances have ``encode(PositionMessage) -> bytes``, ``decode(bytes) ->
+  PositionMessage`` and ``size_bytes() -> int`` (:class:`acomms_sim.link.packet.Encoding`), as
+  :class:`acomms_sim.link.packet.CompactEncoding`.
+- **traffic** (``comms.traffic``): ``f(period_s, phase_s, jitter_s, rng) -> iterator of
+  generation times`` (non-decreasing, s; ``rng`` the node's own stream ``traffic/ID``), as
+  :func:`acomms_sim.link.traffic.periodic_times`.
 """
 
 from __future__ import annotations
@@ -180,6 +187,30 @@ def _behaviour_check(obj: Any) -> str | None:
     return None
 
 
+def _encodings() -> dict[str, Any]:
+    from acomms_sim.scenario.build import ENCODINGS
+
+    return dict(ENCODINGS)
+
+
+def _traffics() -> dict[str, Any]:
+    from acomms_sim.scenario.build import TRAFFIC
+
+    return dict(TRAFFIC)
+
+
+def _encoding_check(obj: Any) -> str | None:
+    what = "a class whose instances have encode(message), decode(data) and size_bytes()"
+    if not callable(obj):
+        return f"is not callable (expected {what})"
+    if inspect.isclass(obj):
+        missing = [m for m in ("encode", "decode", "size_bytes")
+                   if not callable(getattr(obj, m, None))]
+        if missing:
+            return f"has no method {missing[0]}() (expected {what})"
+    return None
+
+
 @dataclass(frozen=True)
 class Kind:
     """One kind of swappable model."""
@@ -217,6 +248,11 @@ KINDS: dict[str, Kind] = {k.name: k for k in (
          ("wenz",)),
     Kind("agent", "agents.behaviour", "acomms_sim.agents", _behaviours, _behaviour_check, True,
          ("paper",)),
+    Kind("encoding", "comms.message_encoding", "acomms_sim.encodings", _encodings,
+         _encoding_check, False, ("compact", "float64")),
+    Kind("traffic", "comms.traffic", "acomms_sim.traffic", _traffics,
+         _callable("f(period_s, phase_s, jitter_s, rng) -> iterator of times"), False,
+         ("periodic", "poisson")),
 )}
 """Every kind of model a scenario can name, by the name ``acomms-sim plugins`` shows."""
 
@@ -360,6 +396,8 @@ def named_models(s: Any) -> Iterator[tuple[str, Loc, str, dict[str, Any]]]:
         if a.behaviour is not None:
             yield ("agent", ("agents", "list", i, "behaviour", "kind"), a.behaviour.kind,
                    _extras(a.behaviour))
+    yield "encoding", ("comms", "message_encoding"), s.comms.message_encoding, {}
+    yield "traffic", ("comms", "traffic"), s.comms.traffic, {}
 
 
 def _extras(cfg: BaseModel) -> dict[str, Any]:

@@ -626,8 +626,11 @@ class CommsConfig(Strict):
     fer_curve: list[tuple[Db, Prob]] | None = Field(
         None, description="[[snr_db, fer], ...]: each frame lost with this probability at "
         "its SNR (increasing SNR, interpolated linearly)")
-    traffic: Literal["periodic", "poisson"] = "periodic"
-    message_encoding: Literal["compact", "float64"] = "compact"
+    traffic: PluginName = Field("periodic", description=(
+        "periodic, poisson, or a plug-in (MODULE:ATTR or a registered name)"))
+    message_encoding: PluginName = Field("compact", description=(
+        "compact (11 bytes), float64 (32 bytes), or a plug-in (MODULE:ATTR or a registered "
+        "name)"))
     payload_noise_var: Annotated[float, Bounds(0, 1e6, unit="m^2", why=(
         "a 1 km standard deviation: noise that drowns any position"))] = 0.0
     mac: MacConfig = AlohaConfig()
@@ -1060,10 +1063,14 @@ Loc = tuple[str | int, ...]
 
 
 def encoded_size_bytes(encoding: str) -> int:
-    """Bytes of the own-position message in ``encoding``."""
-    from acomms_sim.link.packet import CompactEncoding, Float64Encoding
+    """Bytes of the own-position message in ``encoding`` (0 for a plug-in that does not
+    resolve: the plug-in check reports it)."""
+    from acomms_sim.scenario.build import encoding_of
 
-    return (CompactEncoding() if encoding == "compact" else Float64Encoding()).size_bytes()
+    try:
+        return int(encoding_of(encoding).size_bytes())
+    except Exception:  # a name that does not resolve, or a plug-in's own code failing
+        return 0
 
 
 def unknown_nodes(data: Any) -> list[tuple[Loc, str]]:

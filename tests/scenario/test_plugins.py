@@ -253,7 +253,8 @@ def test_plugins_command_lists_names_and_origins(tmp_path):
     out = subprocess.run([sys.executable, "-m", "acomms_sim", "plugins", "--json"],
                          capture_output=True, text=True, check=True, env=env).stdout
     listing = json.loads(out)
-    assert set(listing) == {"strategy", "loss", "mac", "path_loss", "noise", "agent"}
+    assert set(listing) == {"strategy", "loss", "mac", "path_loss", "noise", "agent",
+                            "encoding", "traffic"}
     assert listing["agent"] == [
         {"name": "paper", "origin": "built-in", "version": None, "value": None},
         {"name": "idle", "origin": "mylab-acomms", "version": "0.3", "value": "mylab_acomms:Idle"}]
