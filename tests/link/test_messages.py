@@ -259,3 +259,37 @@ def test_a_message_larger_than_the_packet(tmp_path):
     lines = [str(i) for i in info.value.issues]
     assert any(": messages.0.fields: the message is 30 bits = 4 bytes and does not fit a "
                "3-byte frame" in line for line in lines), lines
+
+
+def test_trace_list_by_kind_includes_drops(tmp_path):
+    # a kind whose only packet expires in the queue: its drop record names it, and
+    # `trace list --msg` finds it (its never-sent packet has no tx record)
+    msgs = """\
+    messages:
+      - name: big
+        fields: [{name: v, min: 0, max: 1.0e9, resolution: 1}]
+        from: auv1
+        period_s: 100
+        phase_s: 1.0
+      - name: stale
+        fields: [{name: v, min: 0, max: 1, resolution: 1}]
+        from: auv1
+        period_s: 100
+        phase_s: 1.0
+        ttl_s: 0.05
+    """
+    from acomms_sim.runner import run
+    from acomms_sim.trace import read, summary
+    from acomms_sim.trace.read import select
+
+    p = write(tmp_path, BASE + textwrap.dedent(msgs))
+    run(load_scenario(p), tmp_path / "out", plots=False)
+    lines = (tmp_path / "out" / "trace.jsonl").read_text().splitlines()
+    drop = [line for line in lines if '"ev": "drop"' in line]
+    assert drop == ['{"t": 1.05, "ev": "drop", "pkt": 1, "src": "auv1", "cause": "ttl_expired", '
+                    '"bytes": 5, "msg": "stale"}']
+    picked = select(read(tmp_path / "out"), msg=["stale"])
+    assert picked["ev"].astype(str).tolist() == ["drop"]
+    kinds = {k["msg"]: k for k in summary(tmp_path / "out")["kinds"]}
+    assert kinds["stale"]["drops"] == {"ttl_expired": 1} and kinds["stale"]["tx"] == 0
+    assert kinds["big"]["messages_delivered"] == 2  # the two other nodes
