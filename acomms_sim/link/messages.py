@@ -36,6 +36,7 @@ soon as the data has arrived (``aloha``, ``csma``); a MAC that makes it wait for
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections import deque
 from collections.abc import Callable, Generator, Iterator, Mapping
@@ -51,7 +52,6 @@ from acomms_sim.link.packet import (
     Packet,
     frame_payload,
     pack_fields,
-    packed_bits,
     unpack_fields,
 )
 from acomms_sim.link.records import DropRecord, RxRecord, TxRecord
@@ -121,10 +121,15 @@ class MessageKind:
     max_attempts: int = 4
     timeout_s: float | None = None
 
+    @functools.cached_property
+    def widths(self) -> tuple[int, ...]:
+        """Each field's bits."""
+        return tuple(f.bits for f in self.fields)
+
     @property
     def bits(self) -> int:
         """Bits of the packed fields, before padding."""
-        return packed_bits(self.fields)
+        return sum(self.widths)
 
     @property
     def size_bytes(self) -> int:
@@ -148,11 +153,11 @@ class MessageKind:
         if unknown:
             raise EncodingError(f"message {self.name!r} has no field {sorted(unknown)[0]!r} "
                                 f"(expected {', '.join(f.name for f in self.fields)})")
-        return pack_fields(self.fields, values)
+        return pack_fields(self.fields, values, self.widths)
 
     def decode(self, data: bytes) -> dict[str, Any]:
         """The field values a receiver reads (each rounded to its resolution)."""
-        values = unpack_fields(self.fields, data)
+        values = unpack_fields(self.fields, data, self.widths)
         for f in self.fields:
             res = getattr(f, "resolution", None)
             if res is not None:  # drop the float noise of min + code * resolution

@@ -77,8 +77,9 @@ class FieldSpec:
         EncodingError
             If ``value`` is outside the bounds (or not a number).
         """
-        v = float(value) if isinstance(value, numbers.Real) and not isinstance(
-            value, bool) else math.nan
+        v = value if type(value) is float else (  # the common case first: this is per packet
+            float(value) if isinstance(value, numbers.Real) and not isinstance(value, bool)
+            else math.nan)
         if not (self.minimum <= v <= self.maximum):  # also rejects NaN
             raise EncodingError(
                 f"field {self.name!r} = {value!r} is outside [{self.minimum}, {self.maximum}]")
@@ -136,9 +137,13 @@ def packed_bits(fields: tuple[MessageField, ...]) -> int:
     return sum(f.bits for f in fields)
 
 
-def pack_fields(fields: tuple[MessageField, ...], values: Any) -> bytes:
+def pack_fields(fields: tuple[MessageField, ...], values: Any,
+                bits: tuple[int, ...] | None = None) -> bytes:
     """``values`` (a mapping, or an object with the fields as attributes) bit-packed: each
     field's code in its bits, MSB first, the whole padded with zero bits to whole bytes.
+
+    ``bits`` are the fields' bit counts, if the caller has them already (they are worked
+    out otherwise).
 
     Raises
     ------
@@ -151,37 +156,40 @@ def pack_fields(fields: tuple[MessageField, ...], values: Any) -> bytes:
     >>> pack_fields(f, {"depth": 12.34, "mode": "track"}).hex()  # (123 << 1 | 1) << 5
     '1ee0'
     """
-    get = values.get if isinstance(values, Mapping) else (
-        lambda name, default=None: getattr(values, name, default))
+    mapping = isinstance(values, Mapping)
     word = 0
     total = 0
-    for f in fields:
-        value = get(f.name, _MISSING)
+    for f, b in zip(fields, bits or tuple(f.bits for f in fields), strict=True):
+        value = (values.get(f.name, _MISSING) if mapping
+                 else getattr(values, f.name, _MISSING))
         if value is _MISSING:
             raise EncodingError(f"field {f.name!r} is missing")
-        word = (word << f.bits) | f.code(value)
-        total += f.bits
+        word = (word << b) | f.code(value)
+        total += b
     n = (total + 7) // 8
     return (word << (8 * n - total)).to_bytes(n, "big")
 
 
-def unpack_fields(fields: tuple[MessageField, ...], data: bytes) -> dict[str, Any]:
-    """The values of a message bit-packed by :func:`pack_fields` (padding after it ignored).
+def unpack_fields(fields: tuple[MessageField, ...], data: bytes,
+                  bits: tuple[int, ...] | None = None) -> dict[str, Any]:
+    """The values of a message bit-packed by :func:`pack_fields` (padding after it ignored;
+    ``bits`` as there).
 
     Raises
     ------
     EncodingError
         If ``data`` is shorter than the message.
     """
-    total = packed_bits(fields)
+    widths = bits or tuple(f.bits for f in fields)
+    total = sum(widths)
     n = (total + 7) // 8
     if len(data) < n:
         raise EncodingError(f"the message needs {n} bytes, got {len(data)}")
     word = int.from_bytes(data[:n], "big") >> (8 * n - total)
     values: dict[str, Any] = {}
-    for f in reversed(fields):
-        values[f.name] = f.value(word & ((1 << f.bits) - 1))
-        word >>= f.bits
+    for f, b in zip(reversed(fields), reversed(widths), strict=True):
+        values[f.name] = f.value(word & ((1 << b) - 1))
+        word >>= b
     return {f.name: values[f.name] for f in fields}
 
 
@@ -235,10 +243,10 @@ class CompactEncoding:
         return (sum(self._bits) + 7) // 8
 
     def encode(self, message: PositionMessage) -> bytes:
-        return pack_fields(self.fields, message)
+        return pack_fields(self.fields, message, self._bits)
 
     def decode(self, data: bytes) -> PositionMessage:
-        return PositionMessage(**unpack_fields(self.fields, data))
+        return PositionMessage(**unpack_fields(self.fields, data, self._bits))
 
 
 @dataclass(frozen=True)

@@ -240,7 +240,6 @@ class CommsCounter:
         self.duration = float(duration)
         self.header_bytes = int(header_bytes)
         self.kinds: dict[str, KindCounter] = {}
-        self._packet: dict[int, tuple[KindCounter, str | None, int]] = {}
         self._unicast_done: set[int] = set()
         self.packets_sent = 0
         self.receptions = 0
@@ -249,8 +248,9 @@ class CommsCounter:
         self.drops_by_cause: Counter[str] = Counter()
         self.airtime_s = 0.0
         self._latency_sum = 0.0
-        self._t_gen: dict[int, float] = {}
-        self._pending: dict[int, int] = {}
+        # pkt -> [t_gen, receptions still to come, its kind, its dst, its payload bytes]:
+        # one entry per packet on air, one lookup per reception
+        self._open: dict[int, list[Any]] = {}
         self._fanout = max(len(self.nodes) - 1, 0)
         # (dst, src) -> [time of last change of g, g, integral of g up to that time]
         self._aoi: dict[tuple[str, str], list[float]] = defaultdict(lambda: [0.0, 0.0, 0.0])
@@ -269,23 +269,20 @@ class CommsCounter:
         if r.attempt is not None and r.attempt > 1:
             kind.retransmissions += 1
         if self._fanout:
-            self._t_gen[r.pkt] = r.t_gen
-            self._pending[r.pkt] = self._fanout
-            self._packet[r.pkt] = (kind, r.dst, r.bytes - self.header_bytes)
+            self._open[r.pkt] = [r.t_gen, self._fanout, kind, r.dst,
+                                 r.bytes - self.header_bytes]
 
     def rx(self, r: RxRecord) -> None:
         self.receptions += 1
-        t_gen = self._t_gen.get(r.pkt, r.t_start - r.delay_s)
-        packet = self._packet.get(r.pkt)
-        left = self._pending.get(r.pkt, 1) - 1
-        if left <= 0:
-            self._pending.pop(r.pkt, None)
-            self._t_gen.pop(r.pkt, None)
-            self._packet.pop(r.pkt, None)
+        packet = self._open.get(r.pkt)
+        if packet is None:
+            t_gen = r.t_start - r.delay_s
         else:
-            self._pending[r.pkt] = left
-        if packet is not None:
-            kind, dst, payload = packet
+            t_gen = packet[0]
+            packet[1] -= 1
+            if packet[1] <= 0:
+                del self._open[r.pkt]
+            _, _, kind, dst, payload = packet
             kind.receptions += 1
             if r.cause is None:
                 kind.delivered += 1
