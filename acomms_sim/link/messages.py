@@ -187,6 +187,8 @@ class ReceivedMessage:
         The reception (``t``: when its last bit arrived, ``delay_s``, ``snr_db``, ...).
     attempt : int or None
         ARQ: which transmission got through (1 for the first).
+    packet : Packet or None
+        The packet as it came off the air.
     """
 
     kind: str
@@ -195,6 +197,7 @@ class ReceivedMessage:
     t_gen: float
     record: RxRecord
     attempt: int | None = None
+    packet: Packet | None = None
 
 
 def arq_timeout_s(data_airtime_s: float, ack_airtime_s: float, max_delay_s: float) -> float:
@@ -483,7 +486,7 @@ class MessageEndpoint:
             self._seen.add(key)
         if self.on_message is not None:
             self.on_message(ReceivedMessage(packet.kind, packet.src, spec.decode(packet.payload),
-                                            packet.t_gen, record, packet.attempt))
+                                            packet.t_gen, record, packet.attempt, packet))
 
     def _send_ack(self, packet: Packet) -> None:
         now = self.env.now

@@ -34,7 +34,7 @@ from acomms_sim.link.mac.base import Mac
 from acomms_sim.link.mac.csma import Csma
 from acomms_sim.link.mac.slotted_aloha import SlottedAloha, default_slot_s
 from acomms_sim.link.mac.tdma import Tdma
-from acomms_sim.link.messages import Framing, MessageEndpoint, MessageKind
+from acomms_sim.link.messages import Framing, MessageEndpoint, MessageKind, ReceivedMessage
 from acomms_sim.link.modem import Modem, QueuePolicy
 from acomms_sim.link.modems import FrameErrors
 from acomms_sim.link.packet import (
@@ -221,6 +221,15 @@ def build_messages(s: Scenario, world: World, channel: Channel) -> None:
                                    world.packet_ids, framing, world.hooks, s.duration)
         world.endpoints[node] = endpoint
         channel.handlers[node] = endpoint.deliver
+        fleet = world.fleet
+        if fleet is not None and node in fleet.index:
+            # a vehicle agent's behaviour gets its messages as it gets the position broadcast
+            receive = fleet.receiver(node)
+
+            def to_agent(m: ReceivedMessage, receive: Any = receive) -> None:
+                receive(m.packet, m, m.record)
+
+            endpoint.on_message = to_agent
         if any(kinds[k].ack for k in sends):
             world.hooks.on_tx.append(endpoint.on_tx)
             world.hooks.on_drop.append(endpoint.on_drop)
@@ -399,11 +408,16 @@ def build_fleet(s: Scenario, world: World, ids: list[str],
 def _sender(world: World, node: str, modem: Modem, encoding: Encoding, frame_bytes: int | None,
             header_bytes: int, frames_per_packet: int) -> Callable[..., None]:
     """``ctx.send`` for ``node``: a message handed to its modem now (the built-in kind
-    ``position`` only)."""
+    ``position``, or a kind of the scenario's ``messages:`` through the node's
+    ``MessageEndpoint``, ``world.endpoints``)."""
     def send(kind: str, fields: Any, dst: str | None) -> None:
         if kind != PositionMessage.KIND:
-            raise ValueError(f"unknown message kind {kind!r} (expected one of: "
-                             f"{PositionMessage.KIND})")
+            endpoint = world.endpoints.get(node)
+            if endpoint is None:
+                raise ValueError(f"unknown message kind {kind!r} (expected one of: "
+                                 f"{PositionMessage.KIND}; declare others in messages:)")
+            endpoint.send(kind, fields, dst)
+            return
         if dst is not None:
             raise ValueError(f"a {kind} message is broadcast (expected dst=None, got {dst!r})")
         missing = [k for k in ("x", "y", "z") if k not in fields]
