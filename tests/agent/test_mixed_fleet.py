@@ -146,7 +146,8 @@ def test_a_message_kind_the_link_does_not_know_is_a_clear_error(tmp_path, agents
                          '"ma_agents:Chatty"')
     world = build_world(load(_scenario(tmp_path, text)).scenario)
     with pytest.raises(ValueError, match="unknown message kind 'status' "
-                                         r"\(expected one of: position\)"):
+                                         r"\(expected one of: position; declare others in "
+                                         r"messages:\)"):
         world.run()
 
 
