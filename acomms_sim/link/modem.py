@@ -264,8 +264,7 @@ class Modem:
                  "tx_dropout" if self.schedule and self.schedule.tx_blocked(self.node_id, now)
                  else None)
         if cause is not None:
-            self.hooks.drop(DropRecord(now, packet.id, self.node_id, cause,
-                                       packet.bytes_on_air))
+            self._drop(packet, cause)
             return
         self._on_air(packet, now)
 
