@@ -223,6 +223,9 @@ class Channel:
         self.taps: dict[str, Tap] = {}
         """Per node: gets every packet delivered there, of any kind, undecoded (the bytes as
         they came off the air: an external program's modem, ``acomms_sim.emulate``)."""
+        self.handlers: dict[str, Tap] = {}
+        """Per node: gets every delivered packet of another kind than the own-position
+        broadcast (the node's ``messages.MessageEndpoint``: user messages and ACKs)."""
         self._placed: dict[str, Position] = {}
         self._active: dict[str, list[Reception]] = {n: [] for n in self.nodes}
         self._last_tx: dict[str, tuple[float, float]] = {}
@@ -337,7 +340,8 @@ class Channel:
         if agenda and agenda[0][0] < t0:
             self._run_agenda(t0, 0)
         src = modem.node_id
-        tx = TxRecord(t0, packet.id, src, packet.bytes_on_air, t1, packet.kind, packet.t_gen)
+        tx = TxRecord(t0, packet.id, src, packet.bytes_on_air, t1, packet.kind, packet.t_gen,
+                      packet.dst, packet.attempt)
         for hook in self._tx_hooks:
             hook(tx)
         airtime = t1 - t0
@@ -365,10 +369,11 @@ class Channel:
         horizon = t0
         timeout = self.env.timeout
         on_last_bit = self._on_last_bit
-        # a node listens if something is called at its receptions' last bits (two-way ranging
-        # answers pings then, at any node)
+        # a node listens if something is called at its receptions' last bits (an agent, a tap,
+        # a message endpoint, a range receiver; two-way ranging answers pings then, at any node)
         listening = (self._everyone if self.ranging is not None else
-                     self.receivers.keys() | self.taps.keys() | self.range_receivers.keys())
+                     self.receivers.keys() | self.taps.keys() | self.handlers.keys()
+                     | self.range_receivers.keys())
         seq = self._seq
         fanout = self._fanout.get(src) or self._fanout_of(src)
         for dst, loss, link, active in fanout:
@@ -517,9 +522,14 @@ class Channel:
             tap = self.taps.get(rec.dst)
             if tap is not None:
                 tap(rec.packet, record)
-            receiver = self.receivers.get(rec.dst)
-            if receiver is not None and rec.packet.kind == PositionMessage.KIND:
-                receiver(rec.packet, self._decode(rec.packet), record)
+            if rec.packet.kind == PositionMessage.KIND:
+                receiver = self.receivers.get(rec.dst)
+                if receiver is not None:
+                    receiver(rec.packet, self._decode(rec.packet), record)
+            else:
+                handler = self.handlers.get(rec.dst)
+                if handler is not None:
+                    handler(rec.packet, record)
             if record.range_m is not None:
                 ranger = self.range_receivers.get(rec.dst)
                 if ranger is not None:

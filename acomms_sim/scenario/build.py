@@ -9,7 +9,7 @@ the models themselves (``acomms_sim.link``), the schema (``schema.py``) or runni
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -36,11 +36,14 @@ from acomms_sim.link.mac.base import Mac
 from acomms_sim.link.mac.csma import Csma
 from acomms_sim.link.mac.slotted_aloha import SlottedAloha, default_slot_s
 from acomms_sim.link.mac.tdma import Tdma
-from acomms_sim.link.modem import Modem
+from acomms_sim.link.messages import Framing, MessageEndpoint, MessageKind, ReceivedMessage
+from acomms_sim.link.modem import Modem, QueuePolicy
 from acomms_sim.link.modems import FrameErrors
 from acomms_sim.link.packet import (
     CompactEncoding,
     Encoding,
+    EnumField,
+    FieldSpec,
     Float64Encoding,
     Packet,
     PositionMessage,
@@ -52,8 +55,11 @@ from acomms_sim.link.propagation.thorp import thorp_path_loss_db
 from acomms_sim.link.ranging import RangeNoise, TwoWayRanging
 from acomms_sim.link.traffic import Broadcaster, periodic_times, poisson_times
 from acomms_sim.scenario.schema import (
+    POSITION_KIND,
     DropoutConfig,
+    EnumFieldConfig,
     LockOnConfig,
+    MessageConfig,
     PhyConfig,
     Scenario,
     SnrLossConfig,
@@ -161,6 +167,19 @@ ENCODINGS: dict[str, Callable[[], Encoding]] = {
     "compact": CompactEncoding,
     "float64": Float64Encoding,
 }
+"""``comms.message_encoding`` -> the own-position broadcast's encoding (a plug-in: any
+``MODULE:ATTR`` or ``acomms_sim.encodings`` entry point keeping ``Encoding``)."""
+
+TRAFFIC: dict[str, Callable[[float, float, float, np.random.Generator], Iterator[float]]] = {
+    "periodic": periodic_times,
+    "poisson": lambda period, phase, jitter, rng: poisson_times(period, phase, rng),
+}
+"""``comms.traffic`` -> ``(period_s, phase_s, jitter_s, rng) -> generation times``."""
+
+
+def encoding_of(name: str) -> Encoding:
+    """The own-position encoding ``name`` names (built-in or plug-in)."""
+    return ENCODINGS[name]() if name in ENCODINGS else _named("encoding", name)()
 
 COLLISIONS: dict[object, str] = {True: "all", False: "none", "sinr": "sinr",
                                  "lock_on": "lock_on"}
@@ -174,6 +193,62 @@ def _collisions(c: Any) -> tuple[str, float, float]:
         per = c.phy.sinr_threshold_db if cfg.sinr_threshold_db is None else cfg.sinr_threshold_db
         return COLLISIONS[cfg.kind], cfg.rx_threshold_db, per
     return COLLISIONS[cfg], 10.0, c.phy.sinr_threshold_db
+
+
+# --- messages ------------------------------------------------------------------------------
+def message_kind(m: MessageConfig) -> MessageKind:
+    """The link layer's ``MessageKind`` of a ``messages:`` entry (not ``position``)."""
+    fields = tuple(EnumField(f.name, tuple(f.enum)) if isinstance(f, EnumFieldConfig)
+                   else FieldSpec(f.name, f.min, f.max, f.resolution) for f in m.fields)
+    return MessageKind(m.name, fields, m.priority, m.ttl_s, m.replace == "newest",
+                       None if m.dst == "broadcast" else m.dst, m.ack, m.max_attempts,
+                       m.timeout_s)
+
+
+def position_policy(s: Scenario) -> QueuePolicy | None:
+    """The queue policy a ``messages:`` entry named ``position`` gives the own-position
+    broadcast (None: the default, FIFO at priority 0)."""
+    for m in s.messages:
+        if m.name == POSITION_KIND:
+            return QueuePolicy(m.priority, m.ttl_s, m.replace == "newest")
+    return None
+
+
+def build_messages(s: Scenario, world: World, channel: Channel) -> None:
+    """Each node's ``MessageEndpoint`` (``world.endpoints``), its periodic messages started
+    (phase from the node's stream ``phase/ID/KIND``), wired to the channel and the trace
+    hooks (acknowledged kinds follow their attempts there)."""
+    kinds = {m.name: message_kind(m) for m in s.messages if m.name != POSITION_KIND}
+    if not kinds:
+        return
+    c = s.comms
+    ids = s.agents.ids()
+    framing = Framing(c.header_bytes, c.frame_bytes, c.frames_per_packet or 1, c.ack_bytes,
+                      c.byte_rate, c.preamble_s, max_span_m(s) / sound_speed_of(c.sound_speed))
+    for node in ids:
+        sends = {m.name for m in s.messages if m.name in kinds and node in m.senders(ids)}
+        endpoint = MessageEndpoint(world.env, node, ids, world.modems[node], kinds, sends,
+                                   world.packet_ids, framing, world.hooks, s.duration)
+        world.endpoints[node] = endpoint
+        channel.handlers[node] = endpoint.deliver
+        fleet = world.fleet
+        if fleet is not None and node in fleet.index:
+            # a vehicle agent's behaviour gets its messages as it gets the position broadcast
+            receive = fleet.receiver(node)
+
+            def to_agent(m: ReceivedMessage, receive: Any = receive) -> None:
+                receive(m.packet, m, m.record)
+
+            endpoint.on_message = to_agent
+        if any(kinds[k].ack for k in sends):
+            world.hooks.on_tx.append(endpoint.on_tx)
+            world.hooks.on_drop.append(endpoint.on_drop)
+        for m in s.messages:
+            if m.name in sends and m.period_s is not None:
+                phase = (float(world.streams.get(f"phase/{node}/{m.name}").uniform(
+                    0.0, m.period_s)) if m.phase_s == "random" else float(m.phase_s))
+                endpoint.start_periodic(m.name, periodic_times(
+                    m.period_s, phase, 0.0, world.streams.get(f"traffic/{node}/{m.name}")))
 
 
 # --- outages -------------------------------------------------------------------------------
@@ -358,11 +433,16 @@ def build_fleet(s: Scenario, world: World, ids: list[str],
 def _sender(world: World, node: str, modem: Modem, encoding: Encoding, frame_bytes: int | None,
             header_bytes: int, frames_per_packet: int) -> Callable[..., None]:
     """``ctx.send`` for ``node``: a message handed to its modem now (the built-in kind
-    ``position`` only)."""
+    ``position``, or a kind of the scenario's ``messages:`` through the node's
+    ``MessageEndpoint``, ``world.endpoints``)."""
     def send(kind: str, fields: Any, dst: str | None) -> None:
         if kind != PositionMessage.KIND:
-            raise ValueError(f"unknown message kind {kind!r} (expected one of: "
-                             f"{PositionMessage.KIND})")
+            endpoint = world.endpoints.get(node)
+            if endpoint is None:
+                raise ValueError(f"unknown message kind {kind!r} (expected one of: "
+                                 f"{PositionMessage.KIND}; declare others in messages:)")
+            endpoint.send(kind, fields, dst)
+            return
         if dst is not None:
             raise ValueError(f"a {kind} message is broadcast (expected dst=None, got {dst!r})")
         missing = [k for k in ("x", "y", "z") if k not in fields]
@@ -436,7 +516,7 @@ def build_world(s: Scenario, *, env: CountingEnvironment | None = None,
         world.starters.insert(0, monitor.start)
 
     c = s.comms
-    encoding = ENCODINGS[c.message_encoding]()
+    encoding = encoding_of(c.message_encoding)
     losses, _ = link_losses(s, world.streams)
     clocks = None if c.clocks is None else draw_clocks(
         ids, c.clocks.offset_s_std, c.clocks.drift_ppm_std, world.streams.get)
@@ -463,16 +543,18 @@ def build_world(s: Scenario, *, env: CountingEnvironment | None = None,
     mac = (MACS[c.mac.kind](c.mac, mac_context) if c.mac.kind in MACS
            else _plugin_model("mac", c.mac, mac_context))
     phases = {a.id: a.broadcast_phase for a in s.agents.list or [] if a.broadcast_phase is not None}
+    policy = position_policy(s)
     for index, node in enumerate(ids):
         modem = Modem(world.env, node, index, channel, mac, c.byte_rate, c.preamble_s,
-                      c.queue_size, world.schedule, world.hooks, end_s=s.duration)
+                      c.queue_size, world.schedule, world.hooks, end_s=s.duration,
+                      policies=None if policy is None else {POSITION_KIND: policy})
         world.modems[node] = modem
         phase_cfg = phases.get(node, c.broadcast_phase)
         phase = (float(world.streams.get(f"phase/{node}").uniform(0.0, c.broadcast_period))
                  if phase_cfg == "random" else float(phase_cfg))
         rng = world.streams.get(f"traffic/{node}")
-        times = (periodic_times(c.broadcast_period, phase, c.jitter, rng)
-                 if c.traffic == "periodic" else poisson_times(c.broadcast_period, phase, rng))
+        traffic = TRAFFIC.get(c.traffic) or _named("traffic", c.traffic)
+        times = traffic(c.broadcast_period, phase, c.jitter, rng)
         if fleet is not None and node in fleet.index:
             message_of = fleet.message_of(node)
             channel.receivers[node] = fleet.receiver(node)
@@ -503,4 +585,5 @@ def build_world(s: Scenario, *, env: CountingEnvironment | None = None,
             channel.range_noise)
         channel.ranging = ranging
         world.hooks.on_tx.append(ranging.tx)
+    build_messages(s, world, channel)
     return world

@@ -58,20 +58,26 @@ COLUMNS: dict[str, str] = {
     "frames": "Int64",
     "frames_ok": "Int64",
     "range_m": "float64",
+    "attempt": "Int64",
 }
 """Frame columns, in order, with their pandas dtypes."""
 
 CATEGORICAL = ("ev", "src", "dst", "msg", "outcome", "cause")
 REQUIRED = ("t", "ev", "pkt", "src")
 FIELDS_BY_EVENT: dict[str, tuple[str, ...]] = {
-    "tx": ("t", "ev", "pkt", "src", "bytes", "t_end", "msg", "t_gen"),
+    "tx": ("t", "ev", "pkt", "src", "bytes", "t_end", "msg", "t_gen", "dst", "attempt"),
     "rx": ("t", "ev", "pkt", "src", "dst", "t_start", "dist_m", "delay_s", "outcome", "cause",
            "snr_db", "frames", "frames_ok", "range_m"),
-    "drop": ("t", "ev", "pkt", "src", "cause", "bytes"),
+    "drop": ("t", "ev", "pkt", "src", "cause", "bytes", "msg"),
 }
 """The fields each record type carries, in the order the writer puts them."""
 
-OPTIONAL_FIELDS: frozenset[str] = frozenset({"frames", "frames_ok", "range_m"})
+OPTIONAL_FIELDS: frozenset[str] = frozenset({"frames", "frames_ok", "range_m", "attempt"})
+OPTIONAL_BY_EVENT: dict[str, frozenset[str]] = {
+    "tx": OPTIONAL_FIELDS | {"dst", "attempt"}, "drop": OPTIONAL_FIELDS | {"msg"}}
+"""Per record type, the fields the writer leaves out where they do not apply: a ``tx``'s
+``dst`` (unicast packets only) and ``attempt`` (ARQ only), a ``drop``'s ``msg`` (left out for
+the own-position broadcast)."""
 """Fields the writer puts only where they apply (frame errors in force, ranging on): a record
 rebuilt from a frame leaves them out where they are missing, as the writer did."""
 
@@ -707,10 +713,20 @@ def select(records: pd.DataFrame, *, src: Iterable[str] | None = None,
 
 
 def packet_kinds(records: pd.DataFrame, into: dict[int, str] | None = None) -> dict[int, str]:
-    """pkt -> message kind (``msg``) of the ``tx`` records in ``records`` (added to ``into``)."""
+    """pkt -> message kind (``msg``) of the ``tx`` and ``drop`` records in ``records`` (added
+    to ``into``); a ``drop`` without ``msg`` (of a packet never on air) is the own-position
+    broadcast's."""
     out = {} if into is None else into
-    tx = records[(records["ev"] == "tx").to_numpy()]
-    if "msg" in tx.columns and len(tx):
+    if "msg" not in records.columns:
+        return out
+    ev = records["ev"]
+    drops = records[(ev == "drop").to_numpy()]
+    if len(drops):
+        kinds = drops["msg"].astype(object).fillna("position").tolist()
+        for pkt, kind in zip(drops["pkt"].tolist(), kinds, strict=True):
+            out.setdefault(pkt, kind)
+    tx = records[(ev == "tx").to_numpy()]
+    if len(tx):
         out.update(zip(tx["pkt"].tolist(), tx["msg"].astype(object).tolist(), strict=True))
     return out
 
@@ -723,14 +739,16 @@ def to_records(frame: pd.DataFrame) -> Iterator[dict[str, Any]]:
     cols = list(frame.columns)
     for row in frame.itertuples(index=False, name=None):
         values = dict(zip(cols, row, strict=True))
-        fields = FIELDS_BY_EVENT.get(str(values["ev"]), tuple(cols))
+        ev = str(values["ev"])
+        fields = FIELDS_BY_EVENT.get(ev, tuple(cols))
+        optional = OPTIONAL_BY_EVENT.get(ev, OPTIONAL_FIELDS)
         rec: dict[str, Any] = {}
         for name in fields:
             if name not in values:
                 continue
             v = values[name]
             if v is None or v is pd.NA or (isinstance(v, float) and np.isnan(v)):
-                if name in OPTIONAL_FIELDS:
+                if name in optional:
                     continue
                 v = None
             elif isinstance(v, np.integer):

@@ -15,6 +15,7 @@ import json
 import math
 import time
 from collections import Counter, defaultdict
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any
 
@@ -103,9 +104,13 @@ class JsonlSink:
             self._last_flush = now
 
     def tx(self, r: TxRecord) -> None:
+        # a unicast packet names its destination, an ARQ attempt its number (neither is
+        # written otherwise, so traces without them are as they always were)
+        tail = ("" if r.dst is None else f', "dst": {self._n(r.dst)}') + (
+            "" if r.attempt is None else f', "attempt": {r.attempt}')
         self._write(f'{{"t": {_f(r.t)}, "ev": "tx", "pkt": {r.pkt}, "src": {self._n(r.src)}, '
                     f'"bytes": {r.bytes}, "t_end": {_f(r.t_end)}, "msg": {json.dumps(r.msg)}, '
-                    f'"t_gen": {_f(r.t_gen)}}}\n')
+                    f'"t_gen": {_f(r.t_gen)}{tail}}}\n')
 
     def rx(self, r: RxRecord) -> None:
         self.rx_fields(r.t, r.pkt, r.src, r.dst, r.t_start, r.dist_m, r.delay_s, r.outcome,
@@ -148,8 +153,11 @@ class JsonlSink:
             self._drain()
 
     def drop(self, r: DropRecord) -> None:
+        # the kind is written for every kind but the own-position broadcast (traces without
+        # user messages are as they always were)
+        msg = "" if r.msg is None or r.msg == "position" else f', "msg": {json.dumps(r.msg)}'
         self._write(f'{{"t": {_f(r.t)}, "ev": "drop", "pkt": {r.pkt}, "src": {self._n(r.src)}, '
-                    f'"cause": "{r.cause}", "bytes": {r.bytes}}}\n')
+                    f'"cause": "{r.cause}", "bytes": {r.bytes}{msg}}}\n')
 
     def flush(self) -> None:
         """Write out what is gathered and flush the file."""
@@ -188,6 +196,42 @@ class MemorySink:
         self.drops.append(r)
 
 
+@dataclass
+class KindCounter:
+    """The running figures of one message kind (``comms.by_kind`` in metrics.json)."""
+
+    packets_sent: int = 0
+    retransmissions: int = 0
+    receptions: int = 0
+    delivered: int = 0
+    messages_delivered: int = 0
+    payload_bytes_delivered: int = 0
+    latency_sum_s: float = 0.0
+    latency_max_s: float | None = None
+    drops: Counter[str] = field(default_factory=Counter)
+
+    def deliver(self, latency_s: float, payload_bytes: int) -> None:
+        self.messages_delivered += 1
+        self.payload_bytes_delivered += payload_bytes
+        self.latency_sum_s += latency_s
+        if self.latency_max_s is None or latency_s > self.latency_max_s:
+            self.latency_max_s = latency_s
+
+    def as_dict(self, duration: float) -> dict[str, Any]:
+        n = self.messages_delivered
+        return {
+            "packets_sent": self.packets_sent, "retransmissions": self.retransmissions,
+            "receptions": self.receptions, "delivered": self.delivered,
+            "pdr": self.delivered / self.receptions if self.receptions else 0.0,
+            "messages_delivered": n,
+            "latency_mean_s": self.latency_sum_s / n if n else None,
+            "latency_max_s": self.latency_max_s,
+            "goodput_bps": 8.0 * self.payload_bytes_delivered / duration if duration > 0
+            else 0.0,
+            "drops_by_cause": dict(sorted(self.drops.items())),
+        }
+
+
 class CommsCounter:
     """Running totals for the ``comms`` section of metrics.json (CONTRACT.md).
 
@@ -197,16 +241,28 @@ class CommsCounter:
     knowing each other's initial state), averaged exactly over ``[0, duration]`` and over ordered
     pairs. Channel utilisation is the total airtime divided by the duration.
 
+    Per message kind (``by_kind``, see :class:`KindCounter`): the packets it put on air, its
+    retransmissions (ARQ attempts after the first), receptions and deliveries, and what its
+    messages achieved: a message counts as delivered once to each node it was for (every other
+    node for a broadcast, its ``dst`` for a unicast, however many attempts reached it); its
+    delivery latency is that first delivery's time minus its generation, retries included;
+    goodput is the payload bits (``bytes - header_bytes``) of those deliveries per second.
+
     Parameters
     ----------
     nodes : list of str
     duration : float
         s, the run's length (AoI and utilisation are over ``[0, duration]``).
+    header_bytes : int
+        Bytes of every packet that are not payload (goodput leaves them out).
     """
 
-    def __init__(self, nodes: list[str], duration: float) -> None:
+    def __init__(self, nodes: list[str], duration: float, header_bytes: int = 0) -> None:
         self.nodes = list(nodes)
         self.duration = float(duration)
+        self.header_bytes = int(header_bytes)
+        self.kinds: dict[str, KindCounter] = {}
+        self._unicast_done: set[int] = set()
         self.packets_sent = 0
         self.receptions = 0
         self.delivered = 0
@@ -214,16 +270,29 @@ class CommsCounter:
         self.drops_by_cause: Counter[str] = Counter()
         self.airtime_s = 0.0
         self._latency_sum = 0.0
-        self._pending: dict[int, list[Any]] = {}
+        # pkt -> [t_gen, receptions still to come, its kind, its dst, its payload bytes]:
+        # one entry per packet on air, one lookup per reception
+        self._open: dict[int, list[Any]] = {}
         self._fanout = max(len(self.nodes) - 1, 0)
         # (dst, src) -> [time of last change of g, g, integral of g up to that time]
         self._aoi: dict[tuple[str, str], list[float]] = defaultdict(lambda: [0.0, 0.0, 0.0])
 
+    def _kind(self, msg: str) -> KindCounter:
+        k = self.kinds.get(msg)
+        if k is None:
+            k = self.kinds[msg] = KindCounter()
+        return k
+
     def tx(self, r: TxRecord) -> None:
         self.packets_sent += 1
         self.airtime_s += r.t_end - r.t
+        kind = self._kind(r.msg)
+        kind.packets_sent += 1
+        if r.attempt is not None and r.attempt > 1:
+            kind.retransmissions += 1
         if self._fanout:
-            self._pending[r.pkt] = [r.t_gen, self._fanout]
+            self._open[r.pkt] = [r.t_gen, self._fanout, kind, r.dst,
+                                 r.bytes - self.header_bytes]
 
     def rx(self, r: RxRecord) -> None:
         self.rx_fields(r.t, r.pkt, r.src, r.dst, r.t_start, r.dist_m, r.delay_s, r.outcome,
@@ -233,14 +302,22 @@ class CommsCounter:
                   delay_s: float, outcome: str, cause: str | None, *_: Any) -> None:
         """``rx`` with the record's fields as arguments (``link.hooks``: no record is built)."""
         self.receptions += 1
-        pending = self._pending.get(pkt)  # [t_gen, receptions still to come]
-        if pending is None:
+        packet = self._open.get(pkt)
+        if packet is None:
             t_gen = t_start - delay_s
         else:
-            t_gen = pending[0]
-            pending[1] -= 1
-            if pending[1] <= 0:
-                del self._pending[pkt]
+            t_gen = packet[0]
+            packet[1] -= 1
+            if packet[1] <= 0:
+                del self._open[pkt]
+            _, _, kind, to, payload = packet
+            kind.receptions += 1
+            if cause is None:
+                kind.delivered += 1
+                if to is None or (to == dst and pkt not in self._unicast_done):
+                    if to is not None:
+                        self._unicast_done.add(pkt)
+                    kind.deliver(t - t_gen, payload)
         if cause is not None:
             self.lost_by_cause[cause] += 1
             return
@@ -254,6 +331,7 @@ class CommsCounter:
 
     def drop(self, r: DropRecord) -> None:
         self.drops_by_cause[r.cause] += 1
+        self._kind(r.msg or "position").drops[r.cause] += 1
 
     def aoi_mean_s(self) -> float | None:
         """Mean age of information over ordered pairs and ``[0, duration]``."""
@@ -280,4 +358,5 @@ class CommsCounter:
             "latency_mean_s": self._latency_sum / self.delivered if self.delivered else None,
             "aoi_mean_s": self.aoi_mean_s(),
             "channel_utilization": self.airtime_s / self.duration if self.duration > 0 else 0.0,
+            "by_kind": {name: k.as_dict(self.duration) for name, k in sorted(self.kinds.items())},
         }

@@ -254,7 +254,7 @@ def test_plugins_command_lists_names_and_origins(tmp_path):
                          capture_output=True, text=True, check=True, env=env).stdout
     listing = json.loads(out)
     assert set(listing) == {"strategy", "loss", "mac", "path_loss", "noise", "agent",
-                            "motion_model"}
+                            "motion_model", "encoding", "traffic"}
     assert listing["agent"] == [
         {"name": "paper", "origin": "built-in", "version": None, "value": None},
         {"name": "idle", "origin": "mylab-acomms", "version": "0.3", "value": "mylab_acomms:Idle"}]
