@@ -49,9 +49,10 @@ def test_the_law_is_lqr_plus_feedforward_through_the_curve():
     expected = delivered_thrust(lqr_thrust(x, ref, G) + feedforward_thrust(ref, P),
                                 P.thruster_curve)
     assert np.array_equal(autopilot_thrust(x, ref, G), expected)
+    # autopilot_step runs the compiled kernel: the same arithmetic, summed in another order
     x_next, thrust = autopilot_step(x, ref, G, P, 0.05)
-    assert np.array_equal(thrust, expected)
-    assert np.array_equal(x_next, advance(x, expected, 0.05, None, P))
+    assert np.allclose(thrust, expected, rtol=0, atol=1e-12)
+    assert np.allclose(x_next, advance(x, expected, 0.05, None, P), rtol=0, atol=1e-13)
     # one vehicle, 1-D arrays
     one, f1 = autopilot_step(x[0], ref[0], G, P, 0.05)
     assert one.shape == (12,) and f1.shape == (8,)
@@ -67,6 +68,10 @@ def test_the_closed_loop_estimator_runs_the_same_law():
         ours = closed_loop_f(x, ref, P, G, 0.05, force_to_thrust(P), method)
         law, _ = autopilot_step(constrain(x.copy()), ref, G, P, 0.05, method=method)
         assert np.array_equal(ours, law)
+        # and that is the readable numpy law, to rounding
+        xc = constrain(x.copy())
+        spec = advance(xc, autopilot_thrust(xc, ref, G), 0.05, None, P, method)
+        assert np.allclose(ours, spec, rtol=0, atol=1e-13)
 
 
 def test_the_old_import_path_still_works():

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any, cast
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -113,11 +114,15 @@ def autopilot_thrust(x: ArrayLike, x_ref: ArrayLike, gains: LQRGains,
 def autopilot_step(x: ArrayLike, x_ref: ArrayLike, gains: LQRGains, params: VehicleParams,
                    dt: float = 1.0 / DEFAULT_RATE_HZ, substeps: int | None = None, *,
                    method: str = "rk4", feedforward: NDArray[np.float64] | None = None,
+                   position_offset: NDArray[np.float64] | None = None,
                    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Advance every agent by one control period under the autopilot.
 
     The thrust of ``autopilot_thrust`` is computed once and held (zero-order hold) while
-    ``integrators.advance`` integrates the dynamics over ``dt``.
+    ``integrators.advance`` integrates the dynamics over ``dt``. Runs as one compiled call
+    for all agents (``compiled.advance_plant``: the same arithmetic, equal to the numpy
+    forms to rounding); with the naive thruster driver (``deadband_compensation=False``),
+    as the numpy forms themselves.
 
     Parameters
     ----------
@@ -138,6 +143,11 @@ def autopilot_step(x: ArrayLike, x_ref: ArrayLike, gains: LQRGains, params: Vehi
         step the closed-loop estimator may use (``estimation.predict_method``).
     feedforward : ndarray, shape (8,) or (n, 8), optional
         The drag feed-forward, if already computed (see ``autopilot_thrust``).
+    position_offset : ndarray, shape (n, 3), optional
+        Added to the positions the autopilot sees, not to the state: each vehicle's
+        navigation error (it steers by where it believes it is). The dynamics do not depend
+        on the position, so this is the same as stepping ``x`` with the offset added and
+        taking it off again.
 
     Returns
     -------
@@ -146,8 +156,62 @@ def autopilot_step(x: ArrayLike, x_ref: ArrayLike, gains: LQRGains, params: Vehi
     thrust : ndarray, shape (8,) or (n, 8)
         Thrust each thruster delivered during the period, N.
     """
-    thrust = autopilot_thrust(x, x_ref, gains, params, feedforward)
-    return advance(x, thrust, dt, substeps, params, method), thrust
+    if substeps is not None and substeps < 1:
+        raise ValueError(f"substeps must be >= 1, got {substeps}")
+    if method not in ("rk4", "euler"):
+        raise ValueError(f"unknown integration method {method!r} (expected rk4 or euler)")
+    if not params.deadband_compensation or gains.params is not params and \
+            gains.params != params:
+        # the readable form (the compiled kernel knows the compensating driver only)
+        if position_offset is None:
+            thrust = autopilot_thrust(x, x_ref, gains, params, feedforward)
+            return advance(x, thrust, dt, substeps, params, method), thrust
+        seen = np.array(x, dtype=np.float64)
+        seen[..., :3] += position_offset
+        x_next, thrust = autopilot_step(seen, x_ref, gains, params, dt, substeps,
+                                        method=method, feedforward=feedforward)
+        x_next[..., :3] -= position_offset
+        return x_next, thrust
+    kernels = _COMPILED[0] if _COMPILED else _compiled()
+    if (feedforward is None and isinstance(x, np.ndarray) and isinstance(x_ref, np.ndarray)
+            and _ready(x) and _ready(x_ref) and x_ref.shape == x.shape):
+        # the control loop's case (the fleet's arrays): no conversion
+        return cast(tuple[NDArray[np.float64], NDArray[np.float64]], kernels.plant_step(
+            x, x_ref, kernels.law_constants(gains, params), dt, substeps, method == "rk4",
+            None, position_offset))
+    if position_offset is not None:
+        raise ValueError("position_offset needs x and x_ref as (n, 12) float arrays")
+    xa = np.asarray(x, dtype=np.float64)
+    single = xa.ndim == 1
+    x2 = np.array(xa.reshape(-1, 12), order="C")
+    # writable C arrays: the kernel's compiled signature tells read-only arrays apart
+    ref = np.array(np.broadcast_to(x_ref, x2.shape), dtype=np.float64, order="C")
+    ff = None
+    if feedforward is not None:
+        ff = np.array(np.broadcast_to(feedforward, (x2.shape[0], params.n_thrusters)),
+                      dtype=np.float64, order="C")
+    x_next, thrust = kernels.plant_step(x2, ref, kernels.law_constants(gains, params), dt,
+                                        substeps, method == "rk4", ff)
+    return (x_next[0], thrust[0]) if single else (x_next, thrust)
+
+
+_COMPILED: list[Any] = []
+
+
+def _ready(a: Any) -> bool:
+    """Whether ``a`` is what the kernel takes as it is: a writable C (n, 12) float array."""
+    return (isinstance(a, np.ndarray) and a.ndim == 2 and a.dtype == np.float64
+            and a.flags.c_contiguous and a.flags.writeable)
+
+
+def _compiled() -> Any:
+    """The compiled kernels (``compiled.py``), imported on first use: numba takes a moment
+    to import, which ``import acomms_sim`` should not pay."""
+    if not _COMPILED:
+        from acomms_sim.agent.control import compiled
+
+        _COMPILED.append(compiled)
+    return _COMPILED[0]
 
 
 @dataclass(frozen=True, eq=False)

@@ -159,6 +159,23 @@ class EstimatorBank:
         self.P[...] = F @ self.P @ np.transpose(F, (0, 2, 1)) + self.Q12
         self._steps += 1
 
+    def bind(self, X: NDArray[np.float64], P: NDArray[np.float64]) -> None:
+        """Keep the filters' states in ``X`` (m, dim, 1) and covariances in ``P`` (m, dim, dim)
+        from now on: typically views into one array of several banks, so that one call can
+        predict all of them in place (the fleet's closed-loop step). The current values are
+        copied over and every filter's views re-pointed."""
+        X[...] = self.X
+        P[...] = self.P
+        self.X, self.P = X, P
+        for i, s in enumerate(self.subjects):
+            ekf = self.filters[s]
+            ekf.x, ekf.P = self.X[i], self.P[i]
+
+    def stepped(self, n: int = 1) -> None:
+        """Record that the owner advanced every filter by ``n`` grid steps in place (in the
+        arrays given to ``bind``), as ``apply_step`` does for one."""
+        self._steps += n
+
     def update(self, subject: str, position: ArrayLike, t_msg: float, t_now: float) -> None:
         """Fuse a delivered position of ``subject`` stamped ``t_msg``, received at ``t_now``."""
         self.predict_to(t_now)

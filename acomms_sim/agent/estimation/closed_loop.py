@@ -9,9 +9,12 @@ The idea is the paper's reference [2] (Sotzing & Lane): while another agent is s
 what it is doing by running *its* mission logic. Here each agent knows the others' vehicle and
 autopilot (the same model it runs itself) and steers each estimate to where its own formation
 computation says that agent should go: ``f(x) = advance(x, T200(LQR(x, r) + feed-forward), dt)``
-with ``r`` that agent's slot, moving with the target's estimated velocity. The Jacobian
+with ``r`` that agent's slot, moving with the target's estimated velocity. Here the Jacobian
 ``F = df/dx`` is taken by central differences of ``f`` (all filters and all 12 directions in
-one batched call), so the covariance follows the nonlinear closed loop, saturation included.
+one batched call), so the covariance follows the nonlinear closed loop, saturation included:
+the readable specification. The fleet runs the compiled form of the same step
+(``control.compiled.predict_closed_loop``), whose Jacobian is in closed form; the tests check
+the two agree (``tests/agent/test_compiled.py``).
 """
 
 from __future__ import annotations

@@ -1,0 +1,610 @@
+"""The autopilot law and the closed-loop prediction compiled (numba): the loop's hot kernels.
+
+Lives here: ``LawConstants`` (the arrays the kernels need, built once per vehicle and gains and
+kept on the gains) and three kernels, each one call for every agent or filter at once:
+
+- ``advance_plant``: one control period of every vehicle under the autopilot (the same law as
+  ``autopilot.autopilot_thrust``: LQR with its trim and prioritised saturation, the drag
+  feed-forward, the T200 clip; then RK4 or explicit Euler with ``integrators.auto_substeps``'s
+  step count), what ``autopilot.autopilot_step`` runs;
+- ``predict_closed_loop``: one estimator step of every closed-loop filter: the set-point the
+  observer planned for the subject, the autopilot step ``f`` (Euler or RK4) and its Jacobian
+  ``F = df/dx`` in closed form (the tangent-linear model of the same arithmetic: the
+  polynomial right-hand side differentiated term by term, the LQR's error map, the
+  prioritised-saturation factor and the thruster clip differentiated where they are smooth),
+  then ``P = F P F' + Q`` in place;
+- ``moving_setpoints``: the set-points moving with the target (``fleet.moving_setpoint``).
+
+Not here: the readable numpy forms, which are the specification (``lqr.lqr_thrust``,
+``rigid_body.rhs``, ``integrators.advance``, ``estimation.closed_loop.closed_loop_step`` with its
+central differences); ``tests/agent/test_compiled.py`` checks the kernels against them.
+
+Why compiled. At the paper's three agents a control step is a few hundred small numpy calls
+(about 2 us each: the interpreter and numpy's call overhead, not arithmetic, were 90 % of the
+profile, docs/performance.md); here it is two calls. numba (``pip install`` brings it from
+PyPI as a wheel) compiles on first use and caches the machine code next to this file
+(``cache=True``), so only the first run on a machine pays the compilation. No ``fastmath``:
+the arithmetic is IEEE double as numpy's, summed in a fixed order (results agree with the
+numpy forms to rounding, about 1e-15 relative, not bit for bit: numpy's matrix products sum in
+BLAS's order).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, cast
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+from acomms_sim.agent.control.lqr import LQRGains
+from acomms_sim.agent.dynamics.integrators import MAX_EULER_LAMBDA_H, MAX_STABLE_LAMBDA_H
+from acomms_sim.agent.dynamics.params import VehicleParams
+from acomms_sim.agent.dynamics.rigid_body import polynomial_form
+
+__all__ = ["LawConstants", "advance_plant", "closed_loop_predict", "law_constants",
+           "moving_setpoints", "plant_step", "predict_closed_loop", "warm_up"]
+
+_F64 = NDArray[np.float64]
+
+# which state each of the 20 factors of ``rigid_body.FACTOR_NAMES`` depends on (-1: none)
+_FACTOR_STATE = np.array([3, 4, 5, 3, 4, 5, 4, 6, 7, 8, 9, 10, 11, 6, 7, 8, 9, 10, 11, -1],
+                         dtype=np.int64)
+
+
+@dataclass(frozen=True, eq=False)
+class LawConstants:
+    """Everything the kernels read of a vehicle and its gains, as contiguous arrays.
+
+    Attributes
+    ----------
+    split : ndarray, shape (15, 2 m)
+        ``LQRGains.split_map``.
+    ff_map : ndarray, shape (3, m)
+        ``autopilot.force_to_thrust``.
+    drag : ndarray, shape (2, 3)
+        Linear and quadratic damping of surge, sway and heave.
+    allocation : ndarray, shape (6, m)
+    minv : ndarray, shape (6, 6)
+        M^-1.
+    term_weight, term_row : ndarray, shape (T,)
+        The polynomial right-hand side: term t adds ``term_weight[t]`` times the product of
+        the factors ``gathers[:, t]`` to row ``term_row[t]`` (every term of the paper's
+        vehicle feeds one row; a term feeding several is split into one per row).
+    gathers : ndarray of int, shape (4, T)
+    rate : ndarray, shape (2, 6)
+        ``PolynomialForm.rate_linear`` and ``rate_quadratic``.
+    limits : ndarray, shape (3,)
+        Largest forward thrust, largest reverse thrust (negative), 1.0 if the saturation is
+        prioritised (``LQRWeights.prioritise_attitude``) else 0.0.
+    """
+
+    split: _F64
+    ff_map: _F64
+    drag: _F64
+    allocation: _F64
+    minv: _F64
+    term_weight: _F64
+    term_row: NDArray[np.int64]
+    gathers: NDArray[np.int64]
+    rate: _F64
+    limits: _F64
+
+
+def law_constants(gains: LQRGains, params: VehicleParams | None = None) -> LawConstants:
+    """The ``LawConstants`` of ``gains`` (built on first use, then kept on the gains).
+
+    Parameters
+    ----------
+    gains : LQRGains
+    params : VehicleParams, optional
+        Defaults to ``gains.params`` (the vehicle the kernels simulate).
+
+    Returns
+    -------
+    LawConstants
+    """
+    p = gains.params if params is None else params
+    cache = gains.__dict__.setdefault("_law_constants", {})
+    hit = cache.get(id(p))
+    if hit is not None and hit[0] is p:
+        return cast(LawConstants, hit[1])
+    from acomms_sim.agent.control.autopilot import force_to_thrust
+
+    form = polynomial_form(p)
+    rows, cols = np.nonzero(form.weights)
+    gathers = np.stack([np.asarray(g)[cols] for g in form.gathers]).astype(np.int64)
+    curve = p.thruster_curve
+    c = LawConstants(
+        split=_own(gains.split_map, dtype=np.float64),
+        ff_map=_own(force_to_thrust(p)),
+        drag=_own(np.stack([p.damping_linear[:3], p.damping_quadratic[:3]])),
+        allocation=_own(p.allocation, dtype=np.float64),
+        minv=_own(form.mass_matrix_inv, dtype=np.float64),
+        term_weight=_own(form.weights[rows, cols]),
+        term_row=_own(rows, np.int64),
+        gathers=_own(gathers, np.int64),
+        rate=_own(np.stack([form.rate_linear[:, 0], form.rate_quadratic[:, 0]])),
+        limits=np.array([curve.max_forward_N, curve.max_reverse_N,
+                         1.0 if gains.weights.prioritise_attitude else 0.0]))
+    # LQRGains is frozen; the constants are a pure function of it and the vehicle.
+    cache[id(p)] = (p, c)
+    return c
+
+
+def _own(a: Any, dtype: Any = np.float64) -> Any:
+    """A writable C-contiguous copy (numba's signatures tell read-only arrays apart)."""
+    return np.array(a, dtype=dtype, order="C", copy=True)
+
+
+def _args(c: LawConstants) -> tuple[Any, ...]:
+    return (c.split, c.ff_map, c.drag, c.allocation, c.minv, c.term_weight, c.term_row,
+            c.gathers, c.rate, c.limits)
+
+
+_jit = numba.njit(cache=True, nogil=True, error_model="numpy")
+
+
+# -- the pieces (one vehicle at a time) ----------------------------------------------------
+@_jit
+def _factors(x: _F64, f: _F64) -> None:
+    for j in range(3):
+        f[j] = math.cos(x[3 + j])
+        f[3 + j] = math.sin(x[3 + j])
+    f[6] = 1.0 / f[1]
+    for j in range(6):
+        f[7 + j] = x[6 + j]
+        f[13 + j] = abs(x[6 + j])
+    f[19] = 1.0
+
+
+@_jit
+def _rhs(x: _F64, b: _F64, term_weight: _F64, term_row: NDArray[np.int64],
+         gathers: NDArray[np.int64], f: _F64, out: _F64) -> None:
+    """out = rhs(x) for the input rates b (6,): the polynomial form plus [0; b]."""
+    _factors(x, f)
+    for i in range(12):
+        out[i] = 0.0
+    for t in range(term_weight.shape[0]):
+        prod = f[gathers[0, t]] * f[gathers[1, t]]
+        prod *= f[gathers[2, t]]
+        prod *= f[gathers[3, t]]
+        out[term_row[t]] += term_weight[t] * prod
+    for i in range(6):
+        out[6 + i] += b[i]
+
+
+@_jit
+def _rhs_jacobian(x: _F64, term_weight: _F64, term_row: NDArray[np.int64],
+                  gathers: NDArray[np.int64], factor_state: NDArray[np.int64], f: _F64,
+                  df: _F64, J: _F64) -> None:
+    """J (12, 12) = d rhs / dx at fixed input (each factor is a function of one state)."""
+    _factors(x, f)
+    for j in range(3):
+        df[j] = -f[3 + j]
+        df[3 + j] = f[j]
+    df[6] = f[4] * f[6] * f[6]  # d sec(theta) = sin(theta) sec^2(theta)
+    for j in range(6):
+        df[7 + j] = 1.0
+        df[13 + j] = 1.0 if x[6 + j] > 0.0 else (-1.0 if x[6 + j] < 0.0 else 0.0)
+    df[19] = 0.0
+    for i in range(12):
+        for j in range(12):
+            J[i, j] = 0.0
+    for t in range(term_weight.shape[0]):
+        for s in range(4):
+            g = gathers[s, t]
+            k = factor_state[g]
+            if k < 0:
+                continue
+            prod = term_weight[t] * df[g]
+            for s2 in range(4):
+                if s2 != s:
+                    prod *= f[gathers[s2, t]]
+            J[term_row[t], k] += prod
+
+
+@_jit
+def _thrust(x: _F64, ref: _F64, ff: _F64, split: _F64, limits: _F64, z: _F64,
+            parts: _F64, out: _F64) -> float:
+    """The delivered thrust (m,) of the law at x; returns the saturation factor alpha."""
+    m = out.shape[0]
+    ct, st = math.cos(x[4]), math.sin(x[4])
+    cf, sf = math.cos(x[3]), math.sin(x[3])
+    z[0] = -st
+    z[1] = ct * sf
+    z[2] = ct * cf
+    for j in range(12):
+        z[3 + j] = x[j] - ref[j]
+    cp, sp = math.cos(x[5]), math.sin(x[5])
+    e0, e1 = z[3], z[4]
+    z[3] = cp * e0 + sp * e1
+    z[4] = cp * e1 - sp * e0
+    z[8] = (z[8] + math.pi) % (2.0 * math.pi) - math.pi
+    for c in range(2 * m):
+        acc = 0.0
+        for r in range(15):
+            acc += z[r] * split[r, c]
+        parts[c] = acc
+    hi, lo = limits[0], limits[1]
+    alpha = 1.0
+    if limits[2] != 0.0:
+        beyond = False
+        for j in range(m):
+            fj = parts[j] + parts[m + j]
+            if fj > hi or fj < lo:
+                beyond = True
+        if beyond:
+            best = np.inf
+            for j in range(m):
+                kept, scal = parts[j], parts[m + j]
+                room = hi - kept if scal > 0.0 else kept - lo
+                ratio = room / max(abs(scal), 1e-300)
+                best = min(best, ratio)
+            alpha = min(max(best, 0.0), 1.0)
+    for j in range(m):
+        f = parts[j] + alpha * parts[m + j] + ff[j]
+        out[j] = min(max(f, lo), hi)
+    return alpha
+
+
+@_jit
+def _thrust_jacobian(x: _F64, ref: _F64, ff: _F64, split: _F64, limits: _F64, z: _F64,
+                     parts: _F64, thrust: _F64, dz: _F64, dparts: _F64, dthrust: _F64) -> None:
+    """thrust (m,) as ``_thrust`` and its Jacobian dthrust (m, 12) in x."""
+    m = thrust.shape[0]
+    alpha = _thrust(x, ref, ff, split, limits, z, parts, thrust)
+    ct, st = math.cos(x[4]), math.sin(x[4])
+    cf, sf = math.cos(x[3]), math.sin(x[3])
+    cp, sp = math.cos(x[5]), math.sin(x[5])
+    for r in range(15):
+        for k in range(12):
+            dz[r, k] = 0.0
+    dz[0, 4] = -ct
+    dz[1, 3] = ct * cf
+    dz[1, 4] = -st * sf
+    dz[2, 3] = -ct * sf
+    dz[2, 4] = -st * cf
+    dz[3, 0], dz[3, 1], dz[3, 5] = cp, sp, z[4]
+    dz[4, 0], dz[4, 1], dz[4, 5] = -sp, cp, -z[3]
+    for j in range(2, 12):
+        dz[3 + j, j] = 1.0
+    for c in range(2 * m):
+        for k in range(12):
+            acc = 0.0
+            for r in range(15):
+                acc += dz[r, k] * split[r, c]
+            dparts[c, k] = acc
+    hi, lo = limits[0], limits[1]
+    # d alpha: alpha = min_j ratio_j where it lies strictly inside (0, 1)
+    arg = -1
+    if alpha > 0.0 and alpha < 1.0:
+        best = np.inf
+        for j in range(m):
+            kept, scal = parts[j], parts[m + j]
+            room = hi - kept if scal > 0.0 else kept - lo
+            ratio = room / max(abs(scal), 1e-300)
+            if ratio < best:
+                best, arg = ratio, j
+    for j in range(m):
+        f = parts[j] + alpha * parts[m + j] + ff[j]
+        inside = (f >= lo) and (f <= hi)
+        for k in range(12):
+            dthrust[j, k] = (dparts[j, k] + alpha * dparts[m + j, k]) if inside else 0.0
+    if arg >= 0:
+        kept, scal = parts[arg], parts[m + arg]
+        sign = 1.0 if scal > 0.0 else -1.0
+        room = hi - kept if scal > 0.0 else kept - lo
+        for k in range(12):
+            droom = -sign * dparts[arg, k]
+            dabs = sign * dparts[m + arg, k]
+            dalpha = (droom * abs(scal) - room * dabs) / (scal * scal)
+            for j in range(m):
+                f = parts[j] + alpha * parts[m + j] + ff[j]
+                if (f >= lo) and (f <= hi):
+                    dthrust[j, k] += parts[m + j] * dalpha
+
+
+@_jit
+def _input_rates(thrust: _F64, allocation: _F64, minv: _F64, tau: _F64, b: _F64) -> None:
+    m = thrust.shape[0]
+    for i in range(6):
+        acc = 0.0
+        for j in range(m):
+            acc += thrust[j] * allocation[i, j]
+        tau[i] = acc
+    for i in range(6):
+        acc = 0.0
+        for j in range(6):
+            acc += minv[i, j] * tau[j]
+        b[i] = acc
+
+
+@_jit
+def _feedforward(ref: _F64, ff_map: _F64, drag: _F64, ff: _F64) -> None:
+    m = ff.shape[0]
+    for j in range(m):
+        ff[j] = 0.0
+    for a in range(3):
+        v = ref[6 + a]
+        tau = (drag[0, a] + drag[1, a] * abs(v)) * v
+        for j in range(m):
+            ff[j] += tau * ff_map[a, j]
+
+
+@_jit
+def _rate(x: _F64, k1: _F64, dt: float, rate: _F64) -> float:
+    """The largest damping rate constant over the period (``integrators._substeps_t``)."""
+    worst = 0.0
+    for i in range(6):
+        speed = max(abs(x[6 + i]), abs(x[6 + i] + dt * k1[6 + i]))
+        worst = max(worst, rate[0, i] + rate[1, i] * speed)
+    return worst
+
+
+@_jit
+def _steps(worst: float, dt: float, limit: float) -> int:
+    return max(1, math.ceil(worst * dt / limit))
+
+
+# -- the kernels ---------------------------------------------------------------------------
+@_jit
+def moving_setpoints(ref: _F64, slot: _F64, vel: _F64, face: _F64, lead: float,
+                     psi: _F64) -> None:
+    """``fleet.moving_setpoint`` into ``ref`` (n, 12) in place (the other columns are kept)."""
+    for i in range(ref.shape[0]):
+        px = slot[i, 0] + vel[i, 0] * lead
+        py = slot[i, 1] + vel[i, 1] * lead
+        ref[i, 0] = px
+        ref[i, 1] = py
+        ref[i, 2] = slot[i, 2] + vel[i, 2] * lead
+        ax = face[i, 0] + vel[i, 0] * lead
+        ay = face[i, 1] + vel[i, 1] * lead
+        ref[i, 5] = math.atan2(ay - py, ax - px)
+        c, s = math.cos(psi[i]), math.sin(psi[i])
+        ref[i, 6] = c * vel[i, 0] + s * vel[i, 1]
+        ref[i, 7] = -s * vel[i, 0] + c * vel[i, 1]
+        ref[i, 8] = vel[i, 2]
+
+
+@_jit
+def advance_plant(x: _F64, ref: _F64, ff_in: _F64, use_ff: bool, offset: _F64,
+                  use_offset: bool, dt: float, substeps: int,
+                  rk4: bool, x_out: _F64, thrust_out: _F64, split: _F64, ff_map: _F64,
+                  drag: _F64, allocation: _F64, minv: _F64, term_weight: _F64,
+                  term_row: NDArray[np.int64], gathers: NDArray[np.int64], rate: _F64,
+                  limits: _F64) -> None:
+    """One control period of every vehicle: x (n, 12), ref (n, 12) -> x_out, thrust_out.
+
+    ``ff_in`` (n, m) is the feed-forward if ``use_ff``, else it is computed from ``ref``;
+    ``offset`` (n, 3), if ``use_offset``, is added to the positions the autopilot sees (the
+    navigation error: the dynamics do not depend on the position, so the vehicle moves as if
+    it were where it believes it is); ``substeps`` < 1: automatic (the largest over all
+    vehicles, as ``integrators.advance``).
+    """
+    n, m = x.shape[0], thrust_out.shape[1]
+    z, parts = np.empty(15), np.empty(2 * m)
+    f, ff, tau = np.empty(20), np.empty(m), np.empty(6)
+    b = np.empty((n, 6))
+    k1 = np.empty((n, 12))
+    seen = np.empty(12)
+    worst = 0.0
+    for i in range(n):
+        if use_ff:
+            for j in range(m):
+                ff[j] = ff_in[i, j]
+        else:
+            _feedforward(ref[i], ff_map, drag, ff)
+        for c in range(12):
+            seen[c] = x[i, c]
+        if use_offset:
+            for c in range(3):
+                seen[c] += offset[i, c]
+        _thrust(seen, ref[i], ff, split, limits, z, parts, thrust_out[i])
+        _input_rates(thrust_out[i], allocation, minv, tau, b[i])
+        _rhs(x[i], b[i], term_weight, term_row, gathers, f, k1[i])
+        worst = max(worst, _rate(x[i], k1[i], dt, rate))
+    if substeps < 1:
+        substeps = _steps(worst, dt, MAX_STABLE_LAMBDA_H if rk4 else MAX_EULER_LAMBDA_H)
+    h = dt / substeps
+    _integrate(x, b, k1, h, substeps, rk4, x_out, term_weight, term_row, gathers, f)
+
+
+@_jit
+def _integrate(x: _F64, b: _F64, k1: _F64, h: float, substeps: int, rk4: bool, x_out: _F64,
+               term_weight: _F64, term_row: NDArray[np.int64], gathers: NDArray[np.int64],
+               f: _F64) -> None:
+    n = x.shape[0]
+    xs, k2, k3, k4 = np.empty(12), np.empty(12), np.empty(12), np.empty(12)
+    kk = np.empty(12)
+    half, sixth = 0.5 * h, h / 6.0
+    for i in range(n):
+        for c in range(12):
+            x_out[i, c] = x[i, c]
+            kk[c] = k1[i, c]
+        for step in range(substeps):
+            if step:
+                _rhs(x_out[i], b[i], term_weight, term_row, gathers, f, kk)
+            if not rk4:
+                for c in range(12):
+                    x_out[i, c] = x_out[i, c] + h * kk[c]
+                continue
+            for c in range(12):
+                xs[c] = x_out[i, c] + half * kk[c]
+            _rhs(xs, b[i], term_weight, term_row, gathers, f, k2)
+            for c in range(12):
+                xs[c] = x_out[i, c] + half * k2[c]
+            _rhs(xs, b[i], term_weight, term_row, gathers, f, k3)
+            for c in range(12):
+                xs[c] = x_out[i, c] + h * k3[c]
+            _rhs(xs, b[i], term_weight, term_row, gathers, f, k4)
+            for c in range(12):
+                x_out[i, c] = x_out[i, c] + (((k2[c] + k3[c]) * 2.0 + kk[c]) + k4[c]) * sixth
+
+
+@_jit
+def predict_closed_loop(X: _F64, P: _F64, Q: _F64, slot: _F64, vel: _F64, face: _F64,
+                        lead: float, dt: float, rk4: bool, bounds: _F64,
+                        factor_state: NDArray[np.int64], split: _F64, ff_map: _F64,
+                        drag: _F64, allocation: _F64, minv: _F64, term_weight: _F64,
+                        term_row: NDArray[np.int64], gathers: NDArray[np.int64], rate: _F64,
+                        limits: _F64) -> None:
+    """One estimator step of M closed-loop filters, in place: X (M, 12, 1), P (M, 12, 12).
+
+    Each filter's subject is steered to the set-point its observer planned (``slot``, ``vel``,
+    ``face`` (M, 3) carried ``lead`` s), ``x = f(x)`` and ``P = F P F' + Q`` with the Jacobian
+    ``F`` of ``f`` in closed form. The step count is automatic, the largest over all filters.
+    """
+    M, m = X.shape[0], split.shape[1] // 2
+    z, parts, thrust, tau = np.empty(15), np.empty(2 * m), np.empty(m), np.empty(6)
+    dz, dparts = np.empty((15, 12)), np.empty((2 * m, 12))
+    dthrust = np.empty((m, 12))
+    f, df, ff = np.empty(20), np.empty(20), np.empty(m)
+    ref = np.zeros((M, 12))
+    xc = np.empty((M, 12))
+    mask = np.empty((M, 12))
+    b = np.empty((M, 6))
+    db = np.empty((M, 6, 12))  # d (input rates) / d x, at the start of the step
+    k1 = np.empty((M, 12))
+    psi = np.empty(M)
+    ML = np.zeros((6, m))  # M^-1 L: d (input rates) / d thrust
+    for r in range(6):
+        for j in range(m):
+            for q in range(6):
+                ML[r, j] += minv[r, q] * allocation[q, j]
+    for i in range(M):
+        psi[i] = X[i, 5, 0]
+    moving_setpoints(ref, slot, vel, face, lead, psi)
+    worst = 0.0
+    for i in range(M):
+        for c in range(12):
+            v, lim = X[i, c, 0], bounds[c]
+            xc[i, c] = min(max(v, -lim), lim)
+            # the projection's derivative (a central difference at the bound gives 1/2)
+            mask[i, c] = 1.0 if abs(v) < lim else (0.5 if abs(v) == lim else 0.0)
+        _feedforward(ref[i], ff_map, drag, ff)
+        _thrust_jacobian(xc[i], ref[i], ff, split, limits, z, parts, thrust, dz, dparts,
+                         dthrust)
+        _input_rates(thrust, allocation, minv, tau, b[i])
+        for r in range(6):
+            for k in range(12):
+                acc = 0.0
+                for j in range(m):
+                    # d b / d x = M^-1 L d thrust / d x (the projection applied below)
+                    acc += ML[r, j] * dthrust[j, k]
+                db[i, r, k] = acc * mask[i, k]
+        _rhs(xc[i], b[i], term_weight, term_row, gathers, f, k1[i])
+        worst = max(worst, _rate(xc[i], k1[i], dt, rate))
+    substeps = _steps(worst, dt, MAX_STABLE_LAMBDA_H if rk4 else MAX_EULER_LAMBDA_H)
+    h = dt / substeps
+    half, sixth = 0.5 * h, h / 6.0
+    J = np.empty((12, 12))
+    D = np.empty((12, 12))  # d x_now / d x_start
+    Ds = np.empty((12, 12))
+    dk = np.empty((4, 12, 12))
+    xk, xs = np.empty(12), np.empty(12)
+    kv = np.empty((4, 12))
+    FP = np.empty((12, 12))
+    for i in range(M):
+        for r in range(12):
+            xk[r] = xc[i, r]
+            for c in range(12):
+                D[r, c] = mask[i, c] if r == c else 0.0
+        for _ in range(substeps):
+            nst = 4 if rk4 else 1
+            for s in range(nst):
+                if s == 0:
+                    for c in range(12):
+                        xs[c] = xk[c]
+                        for k in range(12):
+                            Ds[c, k] = D[c, k]
+                else:
+                    w = h if s == 3 else half
+                    for c in range(12):
+                        xs[c] = xk[c] + w * kv[s - 1, c]
+                        for k in range(12):
+                            Ds[c, k] = D[c, k] + w * dk[s - 1, c, k]
+                _rhs(xs, b[i], term_weight, term_row, gathers, f, kv[s])
+                _rhs_jacobian(xs, term_weight, term_row, gathers, factor_state, f, df, J)
+                for r in range(12):
+                    for k in range(12):
+                        acc = 0.0
+                        for q in range(12):
+                            acc += J[r, q] * Ds[q, k]
+                        if r >= 6:
+                            acc += db[i, r - 6, k]
+                        dk[s, r, k] = acc
+            if rk4:
+                for c in range(12):
+                    xk[c] = xk[c] + (((kv[1, c] + kv[2, c]) * 2.0 + kv[0, c]) + kv[3, c]) * sixth
+                    for k in range(12):
+                        D[c, k] = D[c, k] + (((dk[1, c, k] + dk[2, c, k]) * 2.0 + dk[0, c, k])
+                                             + dk[3, c, k]) * sixth
+            else:
+                for c in range(12):
+                    xk[c] = xk[c] + h * kv[0, c]
+                    for k in range(12):
+                        D[c, k] = D[c, k] + h * dk[0, c, k]
+        for c in range(12):
+            X[i, c, 0] = xk[c]
+        # P = F P F' + Q
+        for r in range(12):
+            for c in range(12):
+                acc = 0.0
+                for q in range(12):
+                    acc += D[r, q] * P[i, q, c]
+                FP[r, c] = acc
+        for r in range(12):
+            for c in range(12):
+                acc = 0.0
+                for q in range(12):
+                    acc += FP[r, q] * D[c, q]
+                P[i, r, c] = acc + Q[r, c]
+
+
+def plant_step(x: _F64, ref: _F64, c: LawConstants, dt: float, substeps: int | None,
+               rk4: bool = True, feedforward: _F64 | None = None,
+               position_offset: _F64 | None = None, x_out: _F64 | None = None,
+               thrust_out: _F64 | None = None) -> tuple[_F64, _F64]:
+    """``advance_plant`` for (n, 12) arrays (allocating the outputs unless given)."""
+    n, m = x.shape[0], c.allocation.shape[1]
+    xo = np.empty((n, 12)) if x_out is None else x_out
+    to = np.empty((n, m)) if thrust_out is None else thrust_out
+    ff = _NO_FF if feedforward is None else feedforward
+    off = _NO_FF if position_offset is None else position_offset
+    advance_plant(x, ref, ff, feedforward is not None, off, position_offset is not None,
+                  float(dt), 0 if substeps is None else int(substeps), rk4, xo, to,
+                  *_args(c))
+    return xo, to
+
+
+def closed_loop_predict(X: _F64, P: _F64, Q: _F64, slot: _F64, vel: _F64, face: _F64,
+                        lead: float, dt: float, c: LawConstants, bounds: _F64,
+                        rk4: bool = False) -> None:
+    """``predict_closed_loop`` with the vehicle's constants."""
+    predict_closed_loop(X, P, Q, slot, vel, face, float(lead), float(dt), rk4, bounds,
+                        _FACTOR_STATE, *_args(c))
+
+
+_NO_FF = np.zeros((1, 1))
+
+
+def warm_up(c: LawConstants) -> None:
+    """Call every kernel once on a tiny problem, so that loading (or, on a machine's first
+    run, compiling) them happens here, not inside a timed run. The psi argument of
+    ``moving_setpoints`` is passed both contiguous and as a column view, as the fleet does."""
+    from acomms_sim.agent.estimation.closed_loop import STATE_BOUNDS
+
+    x = np.zeros((2, 12))
+    for rk4 in (True, False):
+        plant_step(x, x.copy(), c, 0.05, None, rk4)
+        plant_step(x, x.copy(), c, 0.05, None, rk4, position_offset=np.zeros((2, 3)))
+        plant_step(x, x.copy(), c, 0.05, 1, rk4, np.zeros((2, c.allocation.shape[1])))
+        closed_loop_predict(np.zeros((2, 12, 1)), np.zeros((2, 12, 12)), np.zeros((12, 12)),
+                            np.zeros((2, 3)), np.zeros((2, 3)), np.ones((2, 3)), 0.0, 0.05, c,
+                            STATE_BOUNDS, rk4)
+    moving_setpoints(x, np.zeros((2, 3)), np.zeros((2, 3)), np.ones((2, 3)), 0.0, x[:, 5])
+    moving_setpoints(x, np.zeros((2, 3)), np.zeros((2, 3)), np.ones((2, 3)), 0.0,
+                     np.zeros(2))

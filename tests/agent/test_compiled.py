@@ -1,0 +1,142 @@
+"""The compiled kernels against the readable numpy forms they implement.
+
+The plant's kernel is the same arithmetic as ``autopilot_thrust`` + ``integrators.advance``
+summed in another order, so the two agree to rounding (1e-12 here, on states of order 1-100).
+The closed-loop estimator's Jacobian is in closed form where the numpy form takes central
+differences (step 1e-4): those carry an error of order eps^2 times the third derivative
+(about 1e-8 here), so the two agree to 1e-6; and a whole run's estimates, which differ only by
+that Jacobian, agree to 0.1 mm in position and 1 % in covariance (the stated tolerance,
+docs/performance.md).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import acomms_sim
+from acomms_sim.agent.control import autopilot_step, autopilot_thrust, design_lqr, setpoint
+from acomms_sim.agent.control import compiled as C
+from acomms_sim.agent.dynamics import VehicleParams, advance
+from acomms_sim.agent.estimation.closed_loop import STATE_BOUNDS, closed_loop_step
+from acomms_sim.agent.fleet import moving_setpoint
+from acomms_sim.scenario.build import build_world
+
+P = VehicleParams()
+G = design_lqr(P)
+LAW = C.law_constants(G)
+
+
+def _states(rng: np.random.Generator, n: int, spread: float) -> np.ndarray:
+    x = rng.normal(0.0, 0.1, (n, 12))
+    x[:, :3] = rng.normal(0.0, spread, (n, 3))
+    x[:, 5] = rng.uniform(-np.pi, np.pi, n)
+    x[:, 6:9] = rng.normal(0.0, 0.4, (n, 3))
+    return x
+
+
+@pytest.mark.parametrize("method", ["rk4", "euler"])
+@pytest.mark.parametrize("spread", [0.5, 50.0])  # small errors, and saturated thrusters
+def test_the_plant_kernel_is_the_numpy_law(method, spread):
+    rng = np.random.default_rng(7)
+    x = _states(rng, 6, spread)
+    ref = setpoint(rng.normal(0, 1, 6), rng.normal(0, 1, 6), -5.0, 0.2)
+    ref[:, 6:9] = rng.normal(0.0, 0.3, (6, 3))
+    thrust = autopilot_thrust(x, ref, G)
+    if spread > 1:
+        assert np.any(np.isclose(np.abs(thrust), [[39.9]], atol=0.1)
+                      | np.isclose(thrust, 51.4, atol=0.1))  # the limits are reached
+    for substeps in (None, 3):
+        ours, f = autopilot_step(x, ref, G, P, 0.05, substeps, method=method)
+        spec = advance(x, thrust, 0.05, substeps, P, method)
+        assert np.allclose(f, thrust, rtol=0, atol=1e-12)
+        assert np.allclose(ours, spec, rtol=0, atol=1e-12)
+
+
+def test_a_spinning_vehicle_takes_the_same_automatic_step_count():
+    x = np.zeros((2, 12))
+    x[0, 11] = 1.8  # yaw rate: the stiffest damping mode needs several RK4 steps
+    ref = setpoint([0.0, 0.0], [0.0, 0.0], 0.0, [np.pi / 2, 0.0])
+    ours, _ = autopilot_step(x, ref, G, P, 0.05)
+    spec = advance(x, autopilot_thrust(x, ref, G), 0.05, None, P)
+    assert np.allclose(ours, spec, rtol=0, atol=1e-13)
+
+
+def test_the_position_offset_is_the_navigation_error_the_autopilot_sees():
+    rng = np.random.default_rng(8)
+    x = _states(rng, 3, 5.0)
+    ref = setpoint([1.0, 2.0, 3.0], 0.0, -5.0, 0.0)
+    err = rng.normal(0.0, 0.2, (3, 3))
+    ours, _ = autopilot_step(x, ref, G, P, 0.05, position_offset=err)
+    seen = x.copy()
+    seen[:, :3] += err
+    spec, _ = autopilot_step(seen, ref, G, P, 0.05)
+    spec[:, :3] -= err
+    assert np.allclose(ours, spec, rtol=0, atol=1e-12)
+
+
+def test_moving_setpoints_is_the_fleets_formula():
+    rng = np.random.default_rng(9)
+    slot, vel, face = (rng.normal(0, 5, (4, 3)) for _ in range(3))
+    psi = rng.uniform(-3, 3, 4)
+    ref = np.zeros((4, 12))
+    C.moving_setpoints(ref, slot, vel, face, 0.7, psi)
+    assert np.allclose(ref, moving_setpoint(np.zeros((4, 12)), slot, vel, face, 0.7, psi),
+                       rtol=0, atol=1e-13)
+
+
+@pytest.mark.parametrize("method", ["euler", "rk4"])
+@pytest.mark.parametrize("spread", [1.0, 30.0])
+def test_the_closed_form_jacobian_is_the_central_difference(method, spread):
+    rng = np.random.default_rng(10)
+    m = 8
+    X = _states(rng, m, spread)[:, :, None]
+    Pm = np.repeat(np.diag(rng.uniform(0.01, 0.3, 12))[None], m, 0)
+    Q = np.eye(12) * 1e-3
+    slot, vel = rng.normal(0, 10, (m, 3)), rng.normal(0, 0.5, (m, 3))
+    face = rng.normal(0, 1, (m, 3))
+    refs = moving_setpoint(np.zeros((m, 12)), slot, vel, face, 0.3, X[:, 5, 0])
+    x_next, F = closed_loop_step(X[:, :, 0].copy(), refs, P, G, 0.05, LAW.ff_map,
+                                 method=method)
+    X2, P2 = X.copy(), Pm.copy()
+    C.closed_loop_predict(X2, P2, Q, slot, vel, face, 0.3, 0.05, LAW, STATE_BOUNDS,
+                          rk4=method == "rk4")
+    assert np.allclose(X2[:, :, 0], x_next, rtol=0, atol=1e-12)
+    assert np.allclose(P2, F @ Pm @ np.transpose(F, (0, 2, 1)) + Q, rtol=0, atol=1e-6)
+
+
+def test_a_state_on_its_bound_gets_the_central_differences_half():
+    x = np.zeros((1, 12))
+    x[0, 3] = STATE_BOUNDS[3]  # roll exactly at its bound: the projection's kink
+    X, Pm = x[:, :, None].copy(), np.eye(12)[None].copy()
+    ref = np.zeros((1, 12))
+    _, F = closed_loop_step(x.copy(), ref, P, G, 0.05, LAW.ff_map)
+    C.closed_loop_predict(X, Pm, np.zeros((12, 12)), np.zeros((1, 3)), np.zeros((1, 3)),
+                          np.array([[1.0, 0.0, 0.0]]), 0.0, 0.05, LAW, STATE_BOUNDS)
+    spec = F[0] @ F[0].T
+    # the roll column is halved in both; what is left is the differences' own error, larger
+    # here (a rolled vehicle's restoring moment curves sharply): 6e-6 of the largest entry
+    assert np.abs(Pm[0] - spec).max() < 1e-5 * np.abs(spec).max()
+    assert np.allclose(Pm[0][3, 3], spec[3, 3], rtol=1e-6)
+
+
+def _estimates(finite_differences: bool) -> list[tuple]:
+    s = acomms_sim.load_scenario("paper-fig6", ["duration=60", "comms.dropouts=[{node: auv1, "
+                                                "start: 20}]"])
+    world = build_world(s)
+    if finite_differences:  # the numpy path: central differences for the Jacobian
+        world.fleet._law = None
+    world.run()
+    return world.fleet.estimate_blocks
+
+
+def test_a_runs_estimates_do_not_depend_on_which_jacobian():
+    ours, spec = _estimates(False), _estimates(True)
+    assert len(ours) == len(spec)
+    worst_pos = max(float(np.abs(a[3] - b[3]).max()) for a, b in zip(ours, spec, strict=True))
+    worst_cov = max(float((np.abs(a[4] - b[4]) / np.abs(b[4]).max()).max())
+                    for a, b in zip(ours, spec, strict=True))
+    # measured: 2.6e-6 m and 1.7e-3 (a silent subject's covariance, where a central
+    # difference now and then straddles a thruster's saturation and averages the two sides)
+    assert worst_pos < 1e-4  # m
+    assert worst_cov < 1e-2  # relative to the largest covariance entry of the block
