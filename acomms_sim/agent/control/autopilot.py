@@ -176,9 +176,9 @@ def autopilot_step(x: ArrayLike, x_ref: ArrayLike, gains: LQRGains, params: Vehi
     if (feedforward is None and isinstance(x, np.ndarray) and isinstance(x_ref, np.ndarray)
             and _ready(x) and _ready(x_ref) and x_ref.shape == x.shape):
         # the control loop's case (the fleet's arrays): no conversion
-        return cast(tuple[NDArray[np.float64], NDArray[np.float64]], kernels.plant_step(
-            x, x_ref, kernels.law_constants(gains, params), dt, substeps, method == "rk4",
-            None, position_offset))
+        return cast(_Pair, kernels.plant_step(x, x_ref, kernels.law_constants(gains, params),
+                                              dt, substeps, method == "rk4", None,
+                                              position_offset))
     if position_offset is not None:
         raise ValueError("position_offset needs x and x_ref as (n, 12) float arrays")
     xa = np.asarray(x, dtype=np.float64)
@@ -196,6 +196,7 @@ def autopilot_step(x: ArrayLike, x_ref: ArrayLike, gains: LQRGains, params: Vehi
 
 
 _COMPILED: list[Any] = []
+_Pair = tuple[NDArray[np.float64], NDArray[np.float64]]  # built once: not per call
 
 
 def _ready(a: Any) -> bool:
