@@ -4,9 +4,10 @@ Lives here: ``Plant``, the true states of all vehicles as one array (n, 12) and 
 period's step: the LQR autopilot acting on each vehicle's *navigated* state (true attitude and
 velocities, position with its navigation error) toward its set-point, plus the drag
 feed-forward (``L^+ D(nu_ref) nu_ref``), or the thrust a behaviour commanded directly; the T200
-curve; the dynamics (RK4) with that thrust held over the period. One numpy call for all
-vehicles per control period. Not here: where the set-points come from (``planner.py``), the
-navigation error (``navigation.py``), the models themselves (``control/``, ``dynamics/``).
+curve; the dynamics (RK4) with that thrust held over the period. One call for all vehicles
+per control period (compiled: ``control/compiled.py``). Not here: where the set-points come
+from (``planner.py``), the navigation error (``navigation.py``), the models themselves
+(``control/``, ``dynamics/``).
 """
 
 from __future__ import annotations
@@ -69,18 +70,20 @@ class Plant:
         """Advance every vehicle by one control period ``dt``: the autopilot sees the
         navigated state (``x`` with ``nav_err`` (n, 3) on the positions) and tracks ``ref``
         (n, 12) with the feed-forward ``ff_thrust`` (n, 8)."""
-        nav_state = self.x.copy()
-        nav_state[:, :3] += nav_err
         p = self.params
         if not self.direct.any():
             # the autopilot (LQR plus the drag feed-forward of the moving set-point) acts on
-            # the navigated state; the plant integrates the thrust it delivers
-            x_next, _ = autopilot_step(nav_state, ref, self.gains, p, dt, self.substeps,
-                                       feedforward=ff_thrust)
-        else:  # some thrusters are commanded directly, through the same thruster curve
-            thrust = autopilot_thrust(nav_state, ref, self.gains, p, ff_thrust)
-            thrust[self.direct] = delivered_thrust(self.direct_thrust[self.direct],
-                                                   p.thruster_curve, p.deadband_compensation)
-            x_next = advance(nav_state, thrust, dt, self.substeps, p)
+            # the navigated state; the plant integrates the thrust it delivers (one compiled
+            # call for all vehicles, the navigation error the offset their autopilots see)
+            self.x, _ = autopilot_step(self.x, ref, self.gains, p, dt, self.substeps,
+                                       feedforward=ff_thrust, position_offset=nav_err)
+            return
+        # some thrusters are commanded directly, through the same thruster curve
+        nav_state = self.x.copy()
+        nav_state[:, :3] += nav_err
+        thrust = autopilot_thrust(nav_state, ref, self.gains, p, ff_thrust)
+        thrust[self.direct] = delivered_thrust(self.direct_thrust[self.direct],
+                                               p.thruster_curve, p.deadband_compensation)
+        x_next = advance(nav_state, thrust, dt, self.substeps, p)
         x_next[:, :3] -= nav_err  # the controller saw the navigated state
         self.x = x_next

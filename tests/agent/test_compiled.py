@@ -19,7 +19,7 @@ from acomms_sim.agent.control import autopilot_step, autopilot_thrust, design_lq
 from acomms_sim.agent.control import compiled as C
 from acomms_sim.agent.dynamics import VehicleParams, advance
 from acomms_sim.agent.estimation.closed_loop import STATE_BOUNDS, closed_loop_step
-from acomms_sim.agent.fleet import moving_setpoint
+from acomms_sim.agent.planner import moving_setpoint
 from acomms_sim.scenario.build import build_world
 
 P = VehicleParams()
@@ -80,7 +80,7 @@ def test_moving_setpoints_is_the_fleets_formula():
     slot, vel, face = (rng.normal(0, 5, (4, 3)) for _ in range(3))
     psi = rng.uniform(-3, 3, 4)
     ref = np.zeros((4, 12))
-    C.moving_setpoints(ref, slot, vel, face, 0.7, psi)
+    C.moving_setpoints(ref, slot, vel, face, np.full(4, 0.7), psi)
     assert np.allclose(ref, moving_setpoint(np.zeros((4, 12)), slot, vel, face, 0.7, psi),
                        rtol=0, atol=1e-13)
 
@@ -125,7 +125,8 @@ def _estimates(finite_differences: bool) -> list[tuple]:
                                                 "start: 20}]"])
     world = build_world(s)
     if finite_differences:  # the numpy path: central differences for the Jacobian
-        world.fleet._law = None
+        (predictor,) = world.fleet.services
+        predictor.law = None
     world.run()
     return world.fleet.estimate_blocks
 

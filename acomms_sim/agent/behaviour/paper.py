@@ -40,10 +40,15 @@ from acomms_sim.agent.behaviour.base import (
     TargetFix,
 )
 from acomms_sim.agent.control.autopilot import force_to_thrust
+from acomms_sim.agent.control.compiled import closed_loop_predict, law_constants, warm_up
 from acomms_sim.agent.control.lqr import LQRGains
 from acomms_sim.agent.dynamics.params import VehicleParams
 from acomms_sim.agent.estimation.bank import EstimatorBank
-from acomms_sim.agent.estimation.closed_loop import closed_loop_step, delayed_position_h12
+from acomms_sim.agent.estimation.closed_loop import (
+    STATE_BOUNDS,
+    closed_loop_step,
+    delayed_position_h12,
+)
 from acomms_sim.agent.formation.base import Assignment
 from acomms_sim.agent.planner import moving_setpoint
 from acomms_sim.agent.tracking import TargetTracker
@@ -212,6 +217,26 @@ class ClosedLoopPredictor:
         self.force_map = force_to_thrust(s.params)
         # every predict_step_s: a whole number of control periods (checked with the scenario)
         self.every = max(1, round(s.estimation_dt / agents[0].control_dt))
+        # compiled (``control/compiled.py``): every filter of every agent in one array (the
+        # banks' views, ``EstimatorBank.bind``), predicted in one call with the Jacobian in
+        # closed form; ``law`` None falls back to the numpy form (central differences)
+        p = s.params
+        self.law = (law_constants(s.gains, p)
+                    if p.deadband_compensation and s.gains.params is p else None)
+        sizes = [len(a.bank.subjects) for a in agents]
+        total = sum(sizes)
+        self.X, self.P = np.zeros((total, 12, 1)), np.zeros((total, 12, 12))
+        self.rows: list[slice] = []
+        start = 0
+        for a, m in zip(agents, sizes, strict=True):
+            self.rows.append(slice(start, start + m))
+            a.bank.bind(self.X[start:start + m], self.P[start:start + m])
+            start += m
+        self.lead = np.zeros(total)
+        self.slot, self.vel, self.face = (np.zeros((total, 3)) for _ in range(3))
+        self.Q = agents[0].bank.Q12
+        if self.law is not None:
+            warm_up(self.law)
 
     def tick(self, k: int, t: float) -> None:
         if k % self.every == 0 and k > 0:
@@ -220,6 +245,18 @@ class ClosedLoopPredictor:
     def predict(self, t: float) -> None:
         """Every filter of every agent from ``t - predict_step_s`` to ``t``."""
         s = self.s
+        if self.law is not None:
+            for a, rows in zip(self.agents, self.rows, strict=True):
+                self.lead[rows] = t - s.estimation_dt - a.plan_t
+                self.slot[rows] = a.plan_slot
+                self.vel[rows] = a.plan_vel
+                self.face[rows] = a.plan_face
+            closed_loop_predict(self.X, self.P, self.Q, self.slot, self.vel, self.face,
+                                self.lead, s.estimation_dt, self.law, STATE_BOUNDS,
+                                rk4=s.predict_method == "rk4")
+            for a in self.agents:
+                a.bank.stepped()
+            return
         xs, refs = [], []
         for a in self.agents:
             x = a.bank.X[:, :, 0]

@@ -173,11 +173,13 @@ def autopilot_step(x: ArrayLike, x_ref: ArrayLike, gains: LQRGains, params: Vehi
         x_next[..., :3] -= position_offset
         return x_next, thrust
     kernels = _COMPILED[0] if _COMPILED else _compiled()
-    if (feedforward is None and isinstance(x, np.ndarray) and isinstance(x_ref, np.ndarray)
-            and _ready(x) and _ready(x_ref) and x_ref.shape == x.shape):
-        # the control loop's case (the fleet's arrays): no conversion
+    if (isinstance(x, np.ndarray) and isinstance(x_ref, np.ndarray) and _ready(x)
+            and _ready(x_ref) and x_ref.shape == x.shape
+            and (feedforward is None or isinstance(feedforward, np.ndarray)
+                 and _ready(feedforward) and len(feedforward) == len(x))):
+        # the control loop's case (the plant's arrays): no conversion
         return cast(_Pair, kernels.plant_step(x, x_ref, kernels.law_constants(gains, params),
-                                              dt, substeps, method == "rk4", None,
+                                              dt, substeps, method == "rk4", feedforward,
                                               position_offset))
     if position_offset is not None:
         raise ValueError("position_offset needs x and x_ref as (n, 12) float arrays")
@@ -200,7 +202,7 @@ _Pair = tuple[NDArray[np.float64], NDArray[np.float64]]  # built once: not per c
 
 
 def _ready(a: Any) -> bool:
-    """Whether ``a`` is what the kernel takes as it is: a writable C (n, 12) float array."""
+    """Whether ``a`` is what the kernel takes as it is: a writable C 2-D float array."""
     return (isinstance(a, np.ndarray) and a.ndim == 2 and a.dtype == np.float64
             and a.flags.c_contiguous and a.flags.writeable)
 

@@ -13,7 +13,7 @@ kept on the gains) and three kernels, each one call for every agent or filter at
   polynomial right-hand side differentiated term by term, the LQR's error map, the
   prioritised-saturation factor and the thruster clip differentiated where they are smooth),
   then ``P = F P F' + Q`` in place;
-- ``moving_setpoints``: the set-points moving with the target (``fleet.moving_setpoint``).
+- ``moving_setpoints``: the set-points moving with the target (``planner.moving_setpoint``).
 
 Not here: the readable numpy forms, which are the specification (``lqr.lqr_thrust``,
 ``rigid_body.rhs``, ``integrators.advance``, ``estimation.closed_loop.closed_loop_step`` with its
@@ -351,17 +351,19 @@ def _steps(worst: float, dt: float, limit: float) -> int:
 
 # -- the kernels ---------------------------------------------------------------------------
 @_jit
-def moving_setpoints(ref: _F64, slot: _F64, vel: _F64, face: _F64, lead: float,
+def moving_setpoints(ref: _F64, slot: _F64, vel: _F64, face: _F64, lead: _F64,
                      psi: _F64) -> None:
-    """``fleet.moving_setpoint`` into ``ref`` (n, 12) in place (the other columns are kept)."""
+    """``planner.moving_setpoint`` into ``ref`` (n, 12) in place (the other columns are kept);
+    ``lead`` (n,): how long each set-point has moved, s."""
     for i in range(ref.shape[0]):
-        px = slot[i, 0] + vel[i, 0] * lead
-        py = slot[i, 1] + vel[i, 1] * lead
+        li = lead[i]
+        px = slot[i, 0] + vel[i, 0] * li
+        py = slot[i, 1] + vel[i, 1] * li
         ref[i, 0] = px
         ref[i, 1] = py
-        ref[i, 2] = slot[i, 2] + vel[i, 2] * lead
-        ax = face[i, 0] + vel[i, 0] * lead
-        ay = face[i, 1] + vel[i, 1] * lead
+        ref[i, 2] = slot[i, 2] + vel[i, 2] * li
+        ax = face[i, 0] + vel[i, 0] * li
+        ay = face[i, 1] + vel[i, 1] * li
         ref[i, 5] = math.atan2(ay - py, ax - px)
         c, s = math.cos(psi[i]), math.sin(psi[i])
         ref[i, 6] = c * vel[i, 0] + s * vel[i, 1]
@@ -446,7 +448,7 @@ def _integrate(x: _F64, b: _F64, k1: _F64, h: float, substeps: int, rk4: bool, x
 
 @_jit
 def predict_closed_loop(X: _F64, P: _F64, Q: _F64, slot: _F64, vel: _F64, face: _F64,
-                        lead: float, dt: float, rk4: bool, bounds: _F64,
+                        lead: _F64, dt: float, rk4: bool, bounds: _F64,
                         factor_state: NDArray[np.int64], split: _F64, ff_map: _F64,
                         drag: _F64, allocation: _F64, minv: _F64, term_weight: _F64,
                         term_row: NDArray[np.int64], gathers: NDArray[np.int64], rate: _F64,
@@ -454,7 +456,7 @@ def predict_closed_loop(X: _F64, P: _F64, Q: _F64, slot: _F64, vel: _F64, face: 
     """One estimator step of M closed-loop filters, in place: X (M, 12, 1), P (M, 12, 12).
 
     Each filter's subject is steered to the set-point its observer planned (``slot``, ``vel``,
-    ``face`` (M, 3) carried ``lead`` s), ``x = f(x)`` and ``P = F P F' + Q`` with the Jacobian
+    ``face`` (M, 3) carried ``lead`` (M,) s), ``x = f(x)`` and ``P = F P F' + Q`` with the Jacobian
     ``F`` of ``f`` in closed form. The step count is automatic, the largest over all filters.
     """
     M, m = X.shape[0], split.shape[1] // 2
@@ -581,10 +583,13 @@ def plant_step(x: _F64, ref: _F64, c: LawConstants, dt: float, substeps: int | N
 
 
 def closed_loop_predict(X: _F64, P: _F64, Q: _F64, slot: _F64, vel: _F64, face: _F64,
-                        lead: float, dt: float, c: LawConstants, bounds: _F64,
+                        lead: float | _F64, dt: float, c: LawConstants, bounds: _F64,
                         rk4: bool = False) -> None:
-    """``predict_closed_loop`` with the vehicle's constants."""
-    predict_closed_loop(X, P, Q, slot, vel, face, float(lead), float(dt), rk4, bounds,
+    """``predict_closed_loop`` with the vehicle's constants (``lead`` one for all filters, or
+    one each)."""
+    leads = (np.full(len(X), lead) if isinstance(lead, float | int)
+             else np.asarray(lead, dtype=np.float64))
+    predict_closed_loop(X, P, Q, slot, vel, face, leads, float(dt), rk4, bounds,
                         _FACTOR_STATE, *_args(c))
 
 
@@ -593,18 +598,20 @@ _NO_FF = np.zeros((1, 1))
 
 def warm_up(c: LawConstants) -> None:
     """Call every kernel once on a tiny problem, so that loading (or, on a machine's first
-    run, compiling) them happens here, not inside a timed run. The psi argument of
-    ``moving_setpoints`` is passed both contiguous and as a column view, as the fleet does."""
+    run, compiling) them happens here, not inside a timed run (``moving_setpoints``' psi is
+    passed both contiguous and as a column view of a state array)."""
     from acomms_sim.agent.estimation.closed_loop import STATE_BOUNDS
 
     x = np.zeros((2, 12))
     for rk4 in (True, False):
         plant_step(x, x.copy(), c, 0.05, None, rk4)
         plant_step(x, x.copy(), c, 0.05, None, rk4, position_offset=np.zeros((2, 3)))
+        plant_step(x, x.copy(), c, 0.05, None, rk4, np.zeros((2, c.allocation.shape[1])),
+                   np.zeros((2, 3)))
         plant_step(x, x.copy(), c, 0.05, 1, rk4, np.zeros((2, c.allocation.shape[1])))
         closed_loop_predict(np.zeros((2, 12, 1)), np.zeros((2, 12, 12)), np.zeros((12, 12)),
                             np.zeros((2, 3)), np.zeros((2, 3)), np.ones((2, 3)), 0.0, 0.05, c,
                             STATE_BOUNDS, rk4)
-    moving_setpoints(x, np.zeros((2, 3)), np.zeros((2, 3)), np.ones((2, 3)), 0.0, x[:, 5])
-    moving_setpoints(x, np.zeros((2, 3)), np.zeros((2, 3)), np.ones((2, 3)), 0.0,
-                     np.zeros(2))
+    lead = np.zeros(2)
+    moving_setpoints(x, np.zeros((2, 3)), np.zeros((2, 3)), np.ones((2, 3)), lead, x[:, 5])
+    moving_setpoints(x, np.zeros((2, 3)), np.zeros((2, 3)), np.ones((2, 3)), lead, lead)
