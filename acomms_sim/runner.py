@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from acomms_sim.analysis.metrics import estimation_metrics, formation_metrics
+from acomms_sim.analysis.metrics import EstimationAccumulator, FormationAccumulator
 from acomms_sim.outdir import (
     FolderLock,
     OutputBusyError,
@@ -31,13 +31,20 @@ from acomms_sim.scenario.load import check, dump_resolved, load_scenario
 from acomms_sim.scenario.schema import Scenario, sound_speed_of
 from acomms_sim.trace.sinks import SCHEMA as TRACE_SCHEMA
 from acomms_sim.trace.sinks import CommsCounter, JsonlSink, MemorySink
+from acomms_sim.trace.tables import (
+    ESTIMATE_COLUMNS,
+    STATE_COLUMNS,
+    TableSink,
+    estimate_frame,
+)
 
 if TYPE_CHECKING:
     import pandas as pd
 
-__all__ = ["OUTPUT_FILES", "OutputBusyError", "OutputError", "OutputExistsError",
-           "Results", "WorkEstimate", "WorkTooLargeError", "check_work", "estimate_work",
-           "prepare_out", "recorded_tables", "run", "trace_header"]
+__all__ = ["ESTIMATE_COLUMNS", "OUTPUT_FILES", "STATE_COLUMNS", "OutputBusyError", "OutputError",
+           "OutputExistsError", "Results", "WorkEstimate", "WorkTooLargeError", "check_work",
+           "estimate_work", "prepare_out", "recorded_tables", "run", "table_recorder",
+           "trace_header"]
 
 METRICS_SCHEMA = "acomms-sim.metrics/1"
 OUTPUT_FILES = ("scenario.resolved.yaml", "trace.jsonl", "metrics.json", "states.parquet",
@@ -134,9 +141,12 @@ class WorkEstimate:
         control.rate_hz)``), and estimates.parquet rows (each vehicle's estimate of every
         other vehicle, at the same rate).
     memory_bytes : int
-        The tables held until the end of the run (about 800 bytes per state row, 300 per
-        estimate row, measured on the bundled paper scenarios), and the records too when the
-        run keeps them in memory (no output folder).
+        What the run holds until its end. With an output folder the tables are streamed to
+        it, so only the static nodes' rows (800 bytes each) and the formation metrics'
+        samples (``(v + 3) x 8`` bytes a sample, see
+        ``analysis.metrics.FormationAccumulator``). In memory (no output folder), the
+        tables (about 800 bytes per state row, 300 per estimate row, measured on the bundled
+        paper scenarios) and the records.
     integration_steps : int
         Plant integration steps, ``duration x control.rate_hz x control.substeps``.
     filter_steps : int
@@ -168,7 +178,10 @@ def estimate_work(s: Scenario, *, in_memory: bool = False) -> WorkEstimate:
     samples = int(d * rate) + 1 if v else 0
     state_rows = samples * (v + 1) if v else 2 * n
     estimate_rows = samples * v * (v - 1)
-    memory = state_rows * 800 + estimate_rows * 300 + (records * 150 if in_memory else 0)
+    if in_memory:
+        memory = state_rows * 800 + estimate_rows * 300 + records * 150
+    else:
+        memory = 2 * (n - v) * 800 + samples * (v + 3) * 8
     steps = int(d * float(s.control.rate_hz) * (s.control.substeps or 1)) if v else 0
     filters = int(d * float(s.control.rate_hz)) * v * (v - 1) if v else 0
     return WorkEstimate(packets, records, records * 190, state_rows, estimate_rows, memory,
@@ -328,26 +341,27 @@ def _run_into(s: Scenario, out_dir: Path | None, *,
     else:
         memory = MemorySink()
         world.hooks.subscribe(memory)
+    recorder = table_recorder(world, s, out_dir)
     try:
         stats = (driver(world) if driver is not None
                  else world.run(on_progress=on_progress, should_stop=should_stop))
     finally:
-        if sink is not None:
-            sink.close()
+        try:
+            if sink is not None:
+                sink.close()
+        finally:
+            # the tables' footers, also after an interrupt (or an error): valid partial files
+            recorder.close(min(world.env.now, s.duration))
     if world.schedule.live:
         s = _record_live_windows(s, world, out_dir)
-    states, estimates = recorded_tables(world, s)
     formation = estimation = None
-    if world.fleet is not None and len(states):
-        formation = formation_metrics(states, world.fleet.ids, s.formation.radius,
-                                      world.fleet.formation_log,
-                                      collision_distance=s.formation.collision_distance,
-                                      gap_tolerance_deg=s.formation.gap_tolerance_deg)
-        estimation = estimation_metrics(estimates)
-    if out_dir is not None:
-        for name, table in (("states.parquet", states), ("estimates.parquet", estimates)):
-            with atomic_path(out_dir / name) as tmp:
-                table.to_parquet(tmp, index=False)
+    if world.fleet is not None:
+        formation = recorder.formation_acc.result()
+        if formation is not None:
+            estimation = recorder.estimation_acc.result()
+    states = estimates = None
+    if out_dir is None:
+        states, estimates = recorder.tables()
     metrics = {
         "schema": METRICS_SCHEMA, "scenario": s.name, "seed": s.seed,
         "duration_s": float(s.duration), "n_agents": len(world.nodes),
@@ -405,46 +419,30 @@ def _plot_atomically(out_dir: Path) -> None:
         shutil.rmtree(scratch, ignore_errors=True)
 
 
-STATE_COLUMNS = ["t", "id", "x", "y", "z", "roll", "pitch", "yaw", "u", "v", "w", "p", "q", "r",
-                 "ref_x", "ref_y", "ref_z", "ref_yaw"]
-"""states.parquet: the 12 states, then the set-point each agent's autopilot tracks at ``t``
-(position and yaw; NaN for the target and static nodes)."""
-ESTIMATE_COLUMNS = ["t", "observer", "subject", "x", "y", "z", "var_x", "var_y", "var_z",
-                    "cov_xy", "cov_xz", "cov_yz", "err_m", "nees"]
+def table_recorder(world: Any, s: Scenario, out_dir: Path | None) -> TableSink:
+    """The recorder of a run's states and estimates (streamed into ``out_dir``, or kept when
+    None), with the metric accumulators of metrics.json, attached to the world's fleet."""
+    from acomms_sim.scenario.build import vehicle_ids
+    from acomms_sim.scenario.schema import start_positions
 
-
-def estimate_table(blocks: list[tuple[Any, ...]]) -> pd.DataFrame:
-    """estimates.parquet from the fleet's blocks ``(t, observer, subjects, estimates (m, 3),
-    covariances (m, 6: xx yy zz xy xz yz), truths (m, 3))``: adds the error's norm and its
-    NEES ``e' P^-1 e`` (computed for all samples at once)."""
-    import numpy as np
-    import pandas as pd
-
-    m = [len(b[2]) for b in blocks]
-    est = np.concatenate([b[3] for b in blocks]) if blocks else np.zeros((0, 3))
-    cov = np.concatenate([b[4] for b in blocks]) if blocks else np.zeros((0, 6))
-    truth = np.concatenate([b[5] for b in blocks]) if blocks else np.zeros((0, 3))
-    raw = pd.DataFrame({
-        "t": np.repeat([b[0] for b in blocks], m).astype(float),
-        "observer": np.repeat([b[1] for b in blocks], m).astype(str),
-        "subject": np.concatenate([b[2] for b in blocks]).astype(str) if blocks else [],
-        "x": est[:, 0], "y": est[:, 1], "z": est[:, 2],
-        "var_x": cov[:, 0], "var_y": cov[:, 1], "var_z": cov[:, 2],
-        "cov_xy": cov[:, 3], "cov_xz": cov[:, 4], "cov_yz": cov[:, 5]})
-    e = est - truth
-    P = np.empty((len(raw), 3, 3))
-    for (i, j), col in {(0, 0): "var_x", (1, 1): "var_y", (2, 2): "var_z", (0, 1): "cov_xy",
-                        (0, 2): "cov_xz", (1, 2): "cov_yz"}.items():
-        P[:, i, j] = P[:, j, i] = raw[col].to_numpy()
-    raw["err_m"] = np.linalg.norm(e, axis=1)
-    raw["nees"] = (np.einsum("ki,ki->k", e, np.linalg.solve(P, e[..., None])[..., 0])
-                   if len(raw) else np.zeros(0))
-    return raw[ESTIMATE_COLUMNS]
+    fleet = world.fleet
+    moving = set(vehicle_ids(s))
+    statics = {node: p for node, p in start_positions(s).items() if node not in moving}
+    formation = (FormationAccumulator(len(fleet.ids), s.formation.radius,
+                                      collision_distance=s.formation.collision_distance,
+                                      gap_tolerance_deg=s.formation.gap_tolerance_deg)
+                 if fleet is not None else None)
+    recorder = TableSink(fleet.ids if fleet is not None else [], statics, out_dir,
+                             formation=formation, estimation=EstimationAccumulator())
+    if fleet is not None:
+        fleet.recorder.sink = recorder
+    return recorder
 
 
 def recorded_tables(world: Any, s: Scenario) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """states and estimates as tables: the fleet's samples, and each static node at the start
-    and the end of what was simulated."""
+    """states and estimates as tables, from a world run with the fleet's default
+    ``MemoryRecorder``: the fleet's samples, and each static node at the start and the end of
+    what was simulated."""
     import pandas as pd
 
     from acomms_sim.scenario.build import vehicle_ids
@@ -461,7 +459,4 @@ def recorded_tables(world: Any, s: Scenario) -> tuple[pd.DataFrame, pd.DataFrame
     states = pd.DataFrame(rows, columns=STATE_COLUMNS)
     states = states.sort_values(["t", "id"], kind="stable").reset_index(drop=True)
     states["id"] = states["id"].astype("category")
-    estimates = estimate_table(fleet.estimate_blocks if fleet is not None else [])
-    for col in ("observer", "subject"):
-        estimates[col] = estimates[col].astype("category")
-    return states, estimates
+    return states, estimate_frame(fleet.estimate_blocks if fleet is not None else [])

@@ -15,10 +15,11 @@ draws of another (SimPy's "defense of design"; ns-3's ``AssignStreams``).
 
 from __future__ import annotations
 
+import contextlib
 import threading
 import time
 import zlib
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -46,8 +47,27 @@ _loop = threading.local()
 
 def interrupt_if_stepping() -> None:
     """Raise RunInterrupted if this thread is inside ``World.run``'s event loop (for a signal
-    handler: outside the loop, the caller's flag is polled between chunks instead)."""
+    handler: outside the loop, the caller's flag is polled between chunks instead); inside
+    :func:`interrupts_deferred`, when that block ends."""
     if getattr(_loop, "depth", 0) > 0:
+        if getattr(_loop, "deferred", 0) > 0:
+            _loop.pending = True
+            return
+        raise RunInterrupted
+
+
+@contextlib.contextmanager
+def interrupts_deferred() -> Iterator[None]:
+    """A block that an interrupt does not cut in two: :func:`interrupt_if_stepping` called
+    inside it stops the run when it ends (a row group of states.parquet is written whole or
+    not begun)."""
+    _loop.deferred = getattr(_loop, "deferred", 0) + 1
+    try:
+        yield
+    finally:
+        _loop.deferred -= 1
+    if _loop.deferred == 0 and getattr(_loop, "pending", False):
+        _loop.pending = False
         raise RunInterrupted
 
 
@@ -228,6 +248,7 @@ class World:
         t = env.now
         step = min(chunk_s, 0.001)  # grows to chunk_s while chunks stay quick
         _loop.depth = getattr(_loop, "depth", 0) + 1
+        _loop.pending = False
         try:
             while t < self.duration:
                 t = min(t + step, self.duration)

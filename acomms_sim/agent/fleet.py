@@ -8,7 +8,7 @@ named components, each with its own state,
 - ``navigation`` (``navigation.py``): each vehicle's navigation error;
 - ``pinger`` (``tracking.py``): each vehicle's fixes of the target;
 - ``planner`` (``planner.py``): each vehicle's set-point, as its behaviour commanded it;
-- ``recorder`` (``recorder.py``): states, estimates and the formation log;
+- ``recorder`` (``recorder.py``): states, estimates and the formation log, handed to its sink;
 
 to the agents' behaviours (``behaviour/``: the paper's agent, or a plug-in), each running as
 its own SimPy process with an ``AgentContext`` that reaches its own vehicle only. One SimPy
@@ -264,6 +264,7 @@ class Fleet:
                 subjects, positions, cov6 = est
                 self.recorder.estimates(t, a, subjects, positions, cov6,
                                         x[[self.index[s] for s in subjects], :3])
+        self.recorder.emit()  # to its sink (memory, or the runner's streamed tables)
 
     def _run(self) -> Generator[simpy.events.Event, Any, None]:
         s = self.s

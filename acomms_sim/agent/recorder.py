@@ -1,28 +1,96 @@
 """What a run keeps of its vehicles: sampled states, estimates and the formation log.
 
-Lives here: ``Recorder``, plain lists filled while the run goes and turned into tables at the
-end (by ``acomms_sim.runner``): ``state_rows`` (per sample and vehicle: time, id, the 12
-states, then the set-point the autopilot tracks, x y z yaw; and the target's row),
-``estimate_blocks`` (per sample and observer: the subjects, their estimated positions, the
-upper triangle of their position covariances, and their true positions) and
-``formation_log`` (per formation update: time, whether every agent that planned agrees).
-Not here: the tables, the metrics (``acomms_sim.runner``, ``acomms_sim.analysis``).
+Lives here: ``Sample`` (one output period's states and estimates, handed whole to a sink),
+``Recorder``, which assembles each sample as the fleet reports it (``states``, then
+``estimates`` per observer, then ``emit``) and each formation update's agreement (``plans``),
+and hands them to its ``sink``: by default a ``MemorySink``, plain lists kept until the end
+(``state_rows``: per sample and vehicle, time, id, the 12 states, then the set-point the
+autopilot tracks, x y z yaw, and the target's row; ``estimate_blocks``: per sample and
+observer, the subjects, their estimated positions, the upper triangle of their position
+covariances, and their true positions; ``formation_log``: per formation update, time, whether
+every agent that planned agrees). The runner attaches a sink that streams the tables to disk
+(``trace.tables.TableSink``), so a run's memory does not grow with its length. Not here: the
+tables, the metrics (``acomms_sim.trace.tables``, ``acomms_sim.analysis``).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Any
+from dataclasses import dataclass, field
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
 from acomms_sim.target import TargetPath
 
+EstimateBlock = tuple[str, Sequence[str], NDArray[np.float64], NDArray[np.float64],
+                      NDArray[np.float64]]
+"""One observer's estimates: ``(observer, subjects, positions (m, 3), covariances (m, 6: xx yy
+zz xy xz yz), truths (m, 3))``."""
+
+
+@dataclass(slots=True)
+class Sample:
+    """What the fleet records once per output period (``output.state_rate``).
+
+    Attributes
+    ----------
+    t : float
+        s.
+    ids : list of str
+        The vehicles, in agent order (the same list at every sample).
+    x : ndarray, shape (n, 12)
+        Each vehicle's true state ``x y z roll pitch yaw u v w p q r``.
+    ref : ndarray, shape (n, 4)
+        The set-point each autopilot tracks: ``x y z yaw``.
+    target : ndarray, shape (12,)
+        The target as a state row: its position, the yaw of its horizontal velocity (0 at
+        rest), its horizontal speed as ``u`` and vertical speed as ``w``, the rest 0.
+    estimates : list of EstimateBlock
+        One per observer that reported estimates, in agent order.
+    """
+
+    t: float
+    ids: list[str]
+    x: NDArray[np.float64]
+    ref: NDArray[np.float64]
+    target: NDArray[np.float64]
+    estimates: list[EstimateBlock] = field(default_factory=list)
+
+
+class RecordSink(Protocol):
+    """Where a recorder's samples and formation agreements go."""
+
+    def sample(self, s: Sample) -> None: ...
+
+    def formation(self, t: float, agreed: bool) -> None: ...
+
+
+class MemorySink:
+    """Keeps the recordings in lists (the default, for scripts that read them after
+    ``World.run``): ``state_rows``, ``estimate_blocks`` and ``formation_log`` (see the module
+    docstring). Memory grows with the run."""
+
+    def __init__(self) -> None:
+        self.state_rows: list[tuple[Any, ...]] = []
+        self.estimate_blocks: list[tuple[Any, ...]] = []
+        self.formation_log: list[tuple[float, bool]] = []
+
+    def sample(self, s: Sample) -> None:
+        t = s.t
+        for a, x, ref in zip(s.ids, s.x.tolist(), s.ref.tolist(), strict=True):
+            self.state_rows.append((t, a, *x, *ref))
+        self.state_rows.append((t, "target", *s.target.tolist(), *[math.nan] * 4))
+        self.estimate_blocks += [(t, *block) for block in s.estimates]
+
+    def formation(self, t: float, agreed: bool) -> None:
+        self.formation_log.append((t, agreed))
+
 
 class Recorder:
-    """The recordings of one run's vehicles.
+    """The recordings of one run's vehicles, handed to ``sink``.
 
     Parameters
     ----------
@@ -31,36 +99,61 @@ class Recorder:
     target : TargetPath
     agreement_tolerance_rad : float
         Two views of the formation agree when every slot is this close.
+    sink : RecordSink, optional
+        Default: a ``MemorySink``. Replace ``sink`` before the run to stream elsewhere.
     """
 
     def __init__(self, ids: Sequence[str], target: TargetPath,
-                 agreement_tolerance_rad: float) -> None:
+                 agreement_tolerance_rad: float, sink: RecordSink | None = None) -> None:
         self.ids = list(ids)
         self.target = target
         self.tolerance = agreement_tolerance_rad
-        self.state_rows: list[tuple[Any, ...]] = []
-        self.estimate_blocks: list[tuple[Any, ...]] = []
-        self.formation_log: list[tuple[float, bool]] = []
+        self.sink: RecordSink = sink if sink is not None else MemorySink()
+        self._pending: Sample | None = None
 
     def states(self, t: float, x: NDArray[np.float64], ref: NDArray[np.float64]) -> None:
-        """One sample of the true states ``x`` (n, 12), the set-points ``ref`` (n, 12) and the
-        target."""
-        for i, a in enumerate(self.ids):  # the state, then the set-point (x y z yaw)
-            self.state_rows.append((t, a, *x[i].tolist(), *ref[i, [0, 1, 2, 5]].tolist()))
+        """Begin the sample at ``t``: the true states ``x`` (n, 12), the set-points ``ref``
+        (n, 12; x y z and yaw are kept) and the target."""
         tpos, tvel = self.target.state(t)
         speed = float(math.hypot(tvel[0], tvel[1]))
         yaw = math.atan2(tvel[1], tvel[0]) if speed > 0 else 0.0
-        self.state_rows.append((t, "target", *tpos.tolist(), 0.0, 0.0, yaw, speed, 0.0,
-                                float(tvel[2]), 0.0, 0.0, 0.0, *[math.nan] * 4))
+        target = np.array([*tpos.tolist(), 0.0, 0.0, yaw, speed, 0.0, float(tvel[2]),
+                           0.0, 0.0, 0.0])
+        self._pending = Sample(t, self.ids, x.copy(), ref[:, [0, 1, 2, 5]], target)
 
     def estimates(self, t: float, observer: str, subjects: Sequence[str],
                   positions: NDArray[np.float64], cov6: NDArray[np.float64],
                   truths: NDArray[np.float64]) -> None:
-        """One observer's estimates at ``t`` (turned into estimates.parquet at the end)."""
-        self.estimate_blocks.append((t, observer, subjects, positions, cov6, truths))
+        """One observer's estimates, in the sample begun at ``t``."""
+        assert self._pending is not None and self._pending.t == t, "estimates before states"
+        self._pending.estimates.append((observer, subjects, positions, cov6, truths))
+
+    def emit(self) -> None:
+        """Hand the sample begun by ``states`` to the sink."""
+        if self._pending is not None:
+            sample, self._pending = self._pending, None
+            self.sink.sample(sample)
 
     def plans(self, t: float, views: Sequence[Any]) -> None:
         """The formation views (``Assignment``) the agents computed at ``t``, in agent order:
         whether they all agree with the first."""
-        self.formation_log.append((t, all(v.agrees_with(views[0], self.tolerance)
-                                          for v in views)))
+        self.sink.formation(t, all(v.agrees_with(views[0], self.tolerance) for v in views))
+
+    # -- what the default sink holds -------------------------------------------------------
+    @property
+    def state_rows(self) -> list[tuple[Any, ...]]:
+        return self._memory().state_rows
+
+    @property
+    def estimate_blocks(self) -> list[tuple[Any, ...]]:
+        return self._memory().estimate_blocks
+
+    @property
+    def formation_log(self) -> list[tuple[float, bool]]:
+        return self._memory().formation_log
+
+    def _memory(self) -> MemorySink:
+        if not isinstance(self.sink, MemorySink):
+            raise AttributeError("the recordings went to the recorder's sink, "
+                                 f"{type(self.sink).__name__}, not to memory")
+        return self.sink

@@ -140,3 +140,63 @@ def test_coverage_is_lost_only_after_ten_seconds_in_a_row():
     assert m["coverage_lost_time_s"] == pytest.approx(11.0)
     assert m["lost"] is True and m["lost_time_s"] == pytest.approx(11.0)
     assert m["gap_error_deg_mean"] == pytest.approx(90.0 * (99 + 110) / 400)
+
+
+def _fed_in_pieces(tracks, t, agents, radius, cuts, log=()):
+    from acomms_sim.analysis.metrics import FormationAccumulator
+
+    acc = FormationAccumulator(len(agents), radius)
+    pos = np.stack([tracks[a] for a in agents], axis=1)
+    for a, b in zip([0, *cuts], [*cuts, len(t)], strict=True):
+        acc.add(t[a:b], pos[a:b], tracks["target"][a:b])
+    for tk, ok in log:
+        acc.formation(tk, ok)
+    return acc.result()
+
+
+def test_an_approach_across_two_pieces_is_one_collision_and_pieces_change_nothing():
+    # the two approaches of test_collisions_counted_once_per_approach, the first cut in two at
+    # 70.5 s (the middle of its 1 s): fed in three pieces, still 2 collisions, and every figure
+    # is the one computed from the whole table, to the last bit
+    t = np.round(np.arange(0, 100, 0.1), 10)
+    tracks = ring(t, 10.0, np.radians([0, 180]))
+    tracks["target"] = np.zeros((len(t), 3))
+    for t0 in (70.0, 80.0):
+        near = (t >= t0) & (t < t0 + 1.0)
+        tracks["auv2"][near] = tracks["auv1"][near] + [0.5, 0.0, 0.0]
+    tracks["auv1"][(t >= 150) & (t < 165), 0] = 20.0
+    log = [(0, True), (1, False), (2, True)]
+    whole = formation_metrics(table(tracks, t), ["auv1", "auv2"], 10.0, log)
+    pieces = _fed_in_pieces(tracks, t, ["auv1", "auv2"], 10.0, [705, 706, 900], log)
+    assert pieces["collisions"] == 2 and pieces == whole
+    # one sample at a time
+    assert _fed_in_pieces(tracks, t, ["auv1", "auv2"], 10.0, list(range(1, len(t))), log) == whole
+
+
+def test_an_agent_starting_on_the_target_is_a_collision_in_the_first_piece():
+    # auv1 starts 0.5 m from the target and leaves after 1 s: one collision, counted in the
+    # first sample of the first piece; no formation update: agreement undefined
+    t = np.round(np.arange(0, 10, 0.1), 10)
+    tracks = ring(t, 10.0, np.radians([0, 180]))
+    tracks["target"] = np.zeros((len(t), 3))
+    tracks["auv1"][t < 1.0] = [0.5, 0.0, 0.0]
+    m = _fed_in_pieces(tracks, t, ["auv1", "auv2"], 10.0, [5])
+    assert m["collisions"] == 1 and m["min_target_distance_m"] == pytest.approx(0.5)
+    assert m["agreement_fraction"] is None
+
+
+def test_estimation_accumulator_sums_exactly_and_skips_undefined_nees():
+    from acomms_sim.analysis.metrics import EstimationAccumulator
+
+    # rows 3, 4 | 0 m: RMSE sqrt((9 + 16 + 0) / 3); NEES 2, NaN | 4: mean (2 + 4) / 2 = 3,
+    # as pandas' mean (which skips NaN) of the whole column
+    acc = EstimationAccumulator()
+    acc.add(np.array([3.0, 4.0]), np.array([2.0, np.nan]))
+    acc.add(np.array([0.0]), np.array([4.0]))
+    assert acc.result() == {"position_rmse_m": math.sqrt(25.0 / 3), "nees_mean": 3.0}
+    # 1e16 + 1 + 1 - 1e16 = 2 exactly (a running float sum gives 0)
+    acc = EstimationAccumulator()
+    for v in (1e16, 1.0, 1.0, -1e16):
+        acc.add(np.zeros(1), np.array([v]))
+    assert acc.result()["nees_mean"] == 0.5
+    assert EstimationAccumulator().result() == {"position_rmse_m": None, "nees_mean": None}

@@ -1,0 +1,270 @@
+"""states.parquet and estimates.parquet, streamed to disk in row groups while a run goes.
+
+Lives here: ``STATE_COLUMNS`` and ``ESTIMATE_COLUMNS`` (the two tables' columns),
+``estimate_frame`` (estimate rows from the fleet's per-observer blocks, with the error's norm
+and its NEES) and ``TableSink``, the sink of the fleet's recorder on the I/O side: it receives
+each ``agent.recorder.Sample``, gathers the rows, and every ``group_rows`` rows writes them as
+one row group (``pyarrow.parquet.ParquetWriter``) and hands them to the metric accumulators,
+so a run's memory does not grow with its length. Not here: what the fleet samples
+(``agent/recorder.py``) or the metrics' definitions (``analysis/metrics.py``).
+
+The tables are the ones a run once built whole at the end: the same columns, dtypes and row
+order (states sorted by ``t``, then ``id``; estimates in the order sampled: time, observer,
+subject), ``id``, ``observer`` and ``subject`` categorical. Each file is written under a
+hidden temporary name (see :mod:`acomms_sim.outdir`) and renamed when closed: a run stopped by
+a signal closes it too (its footer written), so the folder holds valid tables of what was
+simulated; a row group is written whole or not begun (``world.interrupts_deferred``).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pandas as pd
+
+from acomms_sim.outdir import PART_MARK
+from acomms_sim.world import interrupts_deferred
+
+if TYPE_CHECKING:
+    import pyarrow.parquet as pq
+
+    from acomms_sim.agent.recorder import Sample
+
+__all__ = ["ESTIMATE_COLUMNS", "STATE_COLUMNS", "TableSink", "estimate_frame"]
+
+STATE_COLUMNS = ["t", "id", "x", "y", "z", "roll", "pitch", "yaw", "u", "v", "w", "p", "q", "r",
+                 "ref_x", "ref_y", "ref_z", "ref_yaw"]
+"""states.parquet: the 12 states, then the set-point each agent's autopilot tracks at ``t``
+(position and yaw; NaN for the target and static nodes)."""
+ESTIMATE_COLUMNS = ["t", "observer", "subject", "x", "y", "z", "var_x", "var_y", "var_z",
+                    "cov_xy", "cov_xz", "cov_yz", "err_m", "nees"]
+"""estimates.parquet: each observer's estimate of each subject's position, the upper triangle
+of its covariance, the error's norm against the truth and its NEES."""
+GROUP_ROWS = 1 << 16
+"""Rows per row group of each table (a group of states for 24 agents is some 4 minutes of a
+run at 10 Hz; of estimates, 12 s): what a run holds of its tables at any time."""
+
+_COV = {(0, 0): "var_x", (1, 1): "var_y", (2, 2): "var_z", (0, 1): "cov_xy", (0, 2): "cov_xz",
+        (1, 2): "cov_yz"}
+
+
+def _categories(values: Sequence[str]) -> pd.CategoricalDtype:
+    """The dtype ``astype("category")`` gives a column holding ``values``: sorted categories."""
+    dtype = pd.Series(list(values), dtype=object).astype(str).astype("category").dtype
+    assert isinstance(dtype, pd.CategoricalDtype)
+    return dtype
+
+
+def estimate_frame(blocks: list[tuple[Any, ...]],
+                   dtype: pd.CategoricalDtype | None = None) -> pd.DataFrame:
+    """estimates.parquet rows from the fleet's blocks ``(t, observer, subjects, estimates (m,
+    3), covariances (m, 6: xx yy zz xy xz yz), truths (m, 3))``: adds the error's norm and its
+    NEES ``e' P^-1 e`` (computed for all rows at once).
+
+    ``observer`` and ``subject`` take the categorical ``dtype`` (default: the sorted names
+    present).
+    """
+    m = [len(b[2]) for b in blocks]
+    est = np.concatenate([b[3] for b in blocks]) if blocks else np.zeros((0, 3))
+    cov = np.concatenate([b[4] for b in blocks]) if blocks else np.zeros((0, 6))
+    truth = np.concatenate([b[5] for b in blocks]) if blocks else np.zeros((0, 3))
+    raw = pd.DataFrame({
+        "t": np.repeat([b[0] for b in blocks], m).astype(float),
+        "observer": np.repeat([b[1] for b in blocks], m).astype(str),
+        "subject": np.concatenate([b[2] for b in blocks]).astype(str) if blocks else [],
+        "x": est[:, 0], "y": est[:, 1], "z": est[:, 2],
+        "var_x": cov[:, 0], "var_y": cov[:, 1], "var_z": cov[:, 2],
+        "cov_xy": cov[:, 3], "cov_xz": cov[:, 4], "cov_yz": cov[:, 5]})
+    e = est - truth
+    P = np.empty((len(raw), 3, 3))
+    for (i, j), col in _COV.items():
+        P[:, i, j] = P[:, j, i] = raw[col].to_numpy()
+    raw["err_m"] = np.linalg.norm(e, axis=1)
+    raw["nees"] = (np.einsum("ki,ki->k", e, np.linalg.solve(P, e[..., None])[..., 0])
+                   if len(raw) else np.zeros(0))
+    raw = raw[ESTIMATE_COLUMNS]
+    for col in ("observer", "subject"):
+        raw[col] = raw[col].astype(dtype if dtype is not None else "category")
+    return raw
+
+
+class _Table:
+    """One output table: row groups to a Parquet file (under a temporary name until closed),
+    or kept in memory when there is no file."""
+
+    def __init__(self, path: Path | None) -> None:
+        self.path = path
+        self.tmp = (path.with_name(f".{path.name}{PART_MARK}{os.getpid()}")
+                    if path is not None else None)
+        self.frames: list[pd.DataFrame] = []
+        self._writer: pq.ParquetWriter | None = None
+        self.rows = 0
+
+    def write(self, frame: pd.DataFrame) -> None:
+        self.rows += len(frame)
+        if self.tmp is None:
+            self.frames.append(frame)
+            return
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        if self._writer is None:
+            table = pa.Table.from_pandas(frame, preserve_index=False)
+            self._writer = pq.ParquetWriter(self.tmp, table.schema)
+        else:
+            table = pa.Table.from_pandas(frame, schema=self._writer.schema,
+                                         preserve_index=False)
+        self._writer.write_table(table)
+
+    def close(self) -> None:
+        """Write the footer and rename the file into place (idempotent)."""
+        if self._writer is not None:
+            self._writer.close()
+            self._writer = None
+            assert self.tmp is not None and self.path is not None
+            os.replace(self.tmp, self.path)
+
+    def frame(self) -> pd.DataFrame:
+        """The rows kept in memory, as one table."""
+        return pd.concat(self.frames, ignore_index=True)
+
+
+class TableSink:
+    """The sink of the fleet's recorder (``agent.recorder.RecordSink``) that streams
+    states.parquet and estimates.parquet to ``out`` in row groups, or keeps them in memory when
+    ``out`` is None.
+
+    Parameters
+    ----------
+    vehicles : sequence of str
+        The fleet's vehicles in agent order (empty when the run has none).
+    statics : dict
+        Node -> position (m) of every node that does not move: a states row each at the start
+        and at the end of what was simulated.
+    out : Path, optional
+        The output folder; None keeps the tables (``tables()``).
+    formation, estimation : optional
+        Accumulators fed each row group: ``formation.add(t (k,), positions (k, n, 3), target
+        (k, 3))`` and ``formation.formation(t, agreed)``; ``estimation.add(err_m, nees)``
+        (``analysis.metrics.FormationAccumulator``, ``EstimationAccumulator``).
+    group_rows : int, optional
+        Rows per row group of each table (at most, but for one sample's rows); default
+        :data:`GROUP_ROWS`.
+    """
+
+    def __init__(self, vehicles: Sequence[str], statics: dict[str, tuple[float, float, float]],
+                 out: Path | None = None, *, formation: Any = None, estimation: Any = None,
+                 group_rows: int | None = None) -> None:
+        self.vehicles = list(vehicles)
+        self.statics = dict(statics)
+        order = [*self.vehicles, "target"] if self.vehicles else []
+        self._id_dtype = _categories([*order, *self.statics])
+        self._est_dtype = _categories(self.vehicles)
+        codes = {c: k for k, c in enumerate(self._id_dtype.categories)}
+        # a sample's rows (the vehicles, then the target) sorted by id
+        self._perm = np.array(sorted(range(len(order)), key=lambda k: order[k]), dtype=int)
+        self._sample_codes = np.array([codes[order[k]] for k in self._perm], dtype=np.int64)
+        self._static_codes = np.array([codes[a] for a in self.statics], dtype=np.int64)
+        self._static_rows = np.array([[*p, *[0.0] * 9, *[np.nan] * 4]
+                                      for p in self.statics.values()]).reshape(-1, 16)
+        self._start_pending = True  # the static rows at t = 0 are still to be written
+        self.formation_acc = formation
+        self.estimation_acc = estimation
+        self.group_rows = int(group_rows if group_rows is not None else GROUP_ROWS)
+        self.states = _Table(out / "states.parquet" if out is not None else None)
+        self.estimates = _Table(out / "estimates.parquet" if out is not None else None)
+        self._samples: list[Sample] = []
+        self._blocks: list[tuple[Any, ...]] = []
+        self._block_rows = 0
+        self.closed = False
+
+    # -- what the fleet calls --------------------------------------------------------------
+    def sample(self, s: Sample) -> None:
+        with interrupts_deferred():
+            # the newest sample stays gathered: the static rows at the end may sort among it
+            if (len(self._samples) + 1) * (len(self._perm)) > self.group_rows:
+                self._write_states(self._samples)
+                self._samples = []
+            self._samples.append(s)
+            for block in s.estimates:
+                if len(block[1]):
+                    self._blocks.append((s.t, *block))
+                    self._block_rows += len(block[1])
+            if self._block_rows >= self.group_rows:
+                self._write_estimates()
+
+    def formation(self, t: float, agreed: bool) -> None:
+        if self.formation_acc is not None:
+            self.formation_acc.formation(t, agreed)
+
+    # -- row groups ------------------------------------------------------------------------
+    def _write_states(self, samples: list[Sample], end: float | None = None) -> None:
+        n = len(self.vehicles)
+        k = len(samples)
+        parts_t, parts_codes, parts_rows = [], [], []
+        if k:
+            t = np.array([s.t for s in samples], dtype=float)
+            x = np.stack([s.x for s in samples])
+            target = np.stack([s.target for s in samples])
+            rows = np.empty((k, n + 1, 16))
+            rows[:, :n, :12] = x
+            rows[:, :n, 12:] = np.stack([s.ref for s in samples])
+            rows[:, n, :12] = target
+            rows[:, n, 12:] = np.nan
+            parts_t.append(np.repeat(t, n + 1))
+            parts_codes.append(np.tile(self._sample_codes, k))
+            parts_rows.append(rows[:, self._perm].reshape(k * (n + 1), 16))
+            if self.formation_acc is not None:
+                self.formation_acc.add(t, x[:, :, :3], target[:, :3])
+        times = ([0.0] if self._start_pending else []) + ([] if end is None else [end])
+        for when in sorted(set(times)):
+            parts_t.append(np.full(len(self.statics), float(when)))
+            parts_codes.append(self._static_codes)
+            parts_rows.append(self._static_rows)
+        self._start_pending = False
+        t_all = np.concatenate(parts_t) if parts_t else np.zeros(0)
+        codes = np.concatenate(parts_codes) if parts_codes else np.zeros(0, dtype=np.int64)
+        rows = np.concatenate(parts_rows) if parts_rows else np.zeros((0, 16))
+        if times and len(self.statics):  # static rows merged in: sort by time, then id
+            order = np.lexsort((codes, t_all))
+            t_all, codes, rows = t_all[order], codes[order], rows[order]
+        frame = pd.DataFrame({"t": t_all,
+                              "id": pd.Categorical.from_codes(codes, dtype=self._id_dtype),
+                              **{c: rows[:, i] for i, c in enumerate(STATE_COLUMNS[2:])}})
+        self.states.write(frame)
+
+    def _write_estimates(self) -> None:
+        blocks, self._blocks, self._block_rows = self._blocks, [], 0
+        if not blocks:
+            return
+        frame = estimate_frame(blocks, self._est_dtype)
+        if len(frame) == 0:
+            return
+        if self.estimation_acc is not None:
+            self.estimation_acc.add(frame["err_m"].to_numpy(), frame["nees"].to_numpy())
+        self.estimates.write(frame)
+
+    # -- the end ---------------------------------------------------------------------------
+    def close(self, end: float) -> None:
+        """Write what is gathered, with the static nodes' rows at ``end`` (s, the last time
+        simulated), and close both files (their footers written, renamed into place)."""
+        if self.closed:
+            return
+        self.closed = True
+        try:
+            self._write_states(self._samples, end=float(end))
+            self._samples = []
+            self._write_estimates()
+            if self.estimates.rows == 0:  # a table with its columns and no rows
+                self.estimates.write(estimate_frame([]))
+        finally:
+            self.states.close()
+            self.estimates.close()
+
+    def tables(self) -> tuple[pd.DataFrame, pd.DataFrame]:
+        """states and estimates, when kept in memory (``out`` None)."""
+        return self.states.frame(), self.estimates.frame()

@@ -1,0 +1,99 @@
+"""Benchmark: peak memory of a 24-agent run as it grows longer (target: <= 500 MB, no growth).
+
+Runs ``acomms-sim run`` on paper-fig4 with ``agents.count`` 24 for 10, 30 and 60 simulated
+minutes, every output written (trace.jsonl, states.parquet, estimates.parquet, metrics.json,
+scenario.resolved.yaml; no plots unless ``--plots``), each in a fresh process, and prints the
+peak resident memory of that process (``ru_maxrss`` from ``wait4``: this script stays small, so
+what the child inherits at fork time does not count), its wall time and the files' sizes.
+
+The estimator is ``constant_velocity`` unless ``--set`` says otherwise: with the closed-loop
+model 24 agents run at about 0.5x real time on the development VM (an hour would take two),
+and what a run holds in memory does not depend on the estimator (the same rows are recorded).
+
+The target (issue 12): at most 500 MB for the hour, and no growth with the run's length: the
+60-minute peak within 10 % of the 10-minute one.
+
+Usage::
+
+    python benchmarks/bench_memory.py [--minutes 10 30 60] [--agents 24] [--plots] [--keep DIR]
+                                      [--set KEY=VALUE ...]
+
+The figures are recorded in docs/performance.md ("Memory").
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+
+def run_once(scenario: str, agents: int, minutes: float, out: Path, plots: bool,
+             overrides: list[str]) -> dict[str, float]:
+    """One run in a fresh process: its peak RSS (MB), wall time (s) and output sizes (MB)."""
+    cmd = [sys.executable, "-m", "acomms_sim", "run", scenario, "--out", str(out), "--force",
+           "--force-large", "--quiet", "--set", f"agents.count={agents}",
+           "--duration", str(minutes * 60.0)]
+    for o in overrides:
+        cmd += ["--set", o]
+    if not plots:
+        cmd.append("--no-plots")
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True)
+    _, status, usage = os.wait4(proc.pid, 0)
+    wall = time.perf_counter() - t0
+    err = proc.stderr.read() if proc.stderr else ""
+    code = os.waitstatus_to_exitcode(status)
+    if code != 0:
+        raise SystemExit(f"the run failed with exit code {code}:\n{err}")
+    metrics = json.loads((out / "metrics.json").read_text())
+    sizes = {name: (out / name).stat().st_size / 1e6
+             for name in ("trace.jsonl", "states.parquet", "estimates.parquet")}
+    return {"rss_mb": usage.ru_maxrss / 1024, "wall_s": wall,
+            "rtf": metrics["runtime"]["realtime_factor"], **sizes}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--minutes", type=float, nargs="+", default=[10, 30, 60])
+    ap.add_argument("--agents", type=int, default=24)
+    ap.add_argument("--scenario", default="paper-fig4")
+    ap.add_argument("--plots", action="store_true", help="also draw the PNGs")
+    ap.add_argument("--keep", type=Path, help="write the runs here (default: a temporary folder)")
+    ap.add_argument("--set", dest="overrides", action="append", metavar="KEY=VALUE",
+                    help="a scenario override (repeatable; default: "
+                         "estimation.motion_model=constant_velocity)")
+    args = ap.parse_args()
+
+    overrides = args.overrides or ["estimation.motion_model=constant_velocity"]
+    print(f"python {platform.python_version()} on {platform.machine()}, {os.cpu_count()} CPUs, "
+          f"load average {os.getloadavg()[0]:.1f} at start; {args.scenario}, "
+          f"{' '.join(overrides)}")
+    tmp = tempfile.TemporaryDirectory()
+    base = args.keep or Path(tmp.name)
+    peaks = []
+    for minutes in args.minutes:
+        r = run_once(args.scenario, args.agents, minutes, base / f"{minutes:g}min", args.plots,
+                     overrides)
+        peaks.append(r["rss_mb"])
+        print(f"{args.agents} agents, {minutes:4g} min: peak RSS {r['rss_mb']:6.0f} MB; "
+              f"wall {r['wall_s']:6.0f} s (x{r['rtf']:.1f}); trace {r['trace.jsonl']:.0f} MB, "
+              f"states {r['states.parquet']:.0f} MB, estimates {r['estimates.parquet']:.0f} MB; "
+              f"load average {os.getloadavg()[0]:.1f}", flush=True)
+    growth = (peaks[-1] - peaks[0]) / peaks[0] if len(peaks) > 1 else 0.0
+    within = max(peaks) <= 500.0
+    flat = growth <= 0.10
+    print(f"peak RSS at most 500 MB: {'met' if within else 'NOT met'} (max {max(peaks):.0f} MB); "
+          f"no growth (longest within 10 % of the shortest): {'met' if flat else 'NOT met'} "
+          f"({growth:+.1%})")
+    tmp.cleanup()
+
+
+if __name__ == "__main__":
+    main()
