@@ -16,7 +16,7 @@ The target (issue 12): at most 500 MB for the hour, and no growth with the run's
 Usage::
 
     python benchmarks/bench_memory.py [--minutes 10 30 60] [--agents 24] [--plots] [--keep DIR]
-                                      [--set KEY=VALUE ...]
+                                      [--set KEY=VALUE ...] [--parallel]
 
 The figures are recorded in docs/performance.md ("Memory").
 """
@@ -34,9 +34,9 @@ import time
 from pathlib import Path
 
 
-def run_once(scenario: str, agents: int, minutes: float, out: Path, plots: bool,
-             overrides: list[str]) -> dict[str, float]:
-    """One run in a fresh process: its peak RSS (MB), wall time (s) and output sizes (MB)."""
+def start(scenario: str, agents: int, minutes: float, out: Path, plots: bool,
+          overrides: list[str]) -> subprocess.Popen[str]:
+    """Start one run in a fresh process."""
     cmd = [sys.executable, "-m", "acomms_sim", "run", scenario, "--out", str(out), "--force",
            "--force-large", "--quiet", "--set", f"agents.count={agents}",
            "--duration", str(minutes * 60.0)]
@@ -44,8 +44,11 @@ def run_once(scenario: str, agents: int, minutes: float, out: Path, plots: bool,
         cmd += ["--set", o]
     if not plots:
         cmd.append("--no-plots")
-    t0 = time.perf_counter()
-    proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True)
+    return subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True)
+
+
+def finish(proc: subprocess.Popen[str], out: Path, t0: float) -> dict[str, float]:
+    """Wait for a run: its peak RSS (MB), wall time (s) and output sizes (MB)."""
     _, status, usage = os.wait4(proc.pid, 0)
     wall = time.perf_counter() - t0
     err = proc.stderr.read() if proc.stderr else ""
@@ -65,6 +68,9 @@ def main() -> None:
     ap.add_argument("--agents", type=int, default=24)
     ap.add_argument("--scenario", default="paper-fig4")
     ap.add_argument("--plots", action="store_true", help="also draw the PNGs")
+    ap.add_argument("--parallel", action="store_true",
+                    help="start the runs together (each one's peak is its own; the wall times "
+                         "then say nothing)")
     ap.add_argument("--keep", type=Path, help="write the runs here (default: a temporary folder)")
     ap.add_argument("--set", dest="overrides", action="append", metavar="KEY=VALUE",
                     help="a scenario override (repeatable; default: "
@@ -78,9 +84,21 @@ def main() -> None:
     tmp = tempfile.TemporaryDirectory()
     base = args.keep or Path(tmp.name)
     peaks = []
-    for minutes in args.minutes:
-        r = run_once(args.scenario, args.agents, minutes, base / f"{minutes:g}min", args.plots,
-                     overrides)
+    outs = [base / f"{minutes:g}min" for minutes in args.minutes]
+    running: dict[float, tuple[subprocess.Popen[str], float]] = {}
+
+    def launch(minutes: float, out: Path) -> None:
+        running[minutes] = (start(args.scenario, args.agents, minutes, out, args.plots,
+                                  overrides), time.perf_counter())
+
+    if args.parallel:
+        for minutes, out in zip(args.minutes, outs, strict=True):
+            launch(minutes, out)
+    for minutes, out in zip(args.minutes, outs, strict=True):
+        if minutes not in running:  # one after the other
+            launch(minutes, out)
+        proc, t0 = running[minutes]
+        r = finish(proc, out, t0)
         peaks.append(r["rss_mb"])
         print(f"{args.agents} agents, {minutes:4g} min: peak RSS {r['rss_mb']:6.0f} MB; "
               f"wall {r['wall_s']:6.0f} s (x{r['rtf']:.1f}); trace {r['trace.jsonl']:.0f} MB, "

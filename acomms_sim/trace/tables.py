@@ -25,6 +25,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pandas as pd
+from numpy.typing import NDArray
 
 from acomms_sim.outdir import PART_MARK
 from acomms_sim.world import interrupts_deferred
@@ -177,7 +178,7 @@ class TableSink:
         self.group_rows = int(group_rows if group_rows is not None else GROUP_ROWS)
         self.states = _Table(out / "states.parquet" if out is not None else None)
         self.estimates = _Table(out / "estimates.parquet" if out is not None else None)
-        self._samples: list[Sample] = []
+        self._samples: list[tuple[float, NDArray[np.float64]]] = []  # (t, state rows)
         self._blocks: list[tuple[Any, ...]] = []
         self._block_rows = 0
         self.closed = False
@@ -189,7 +190,14 @@ class TableSink:
             if (len(self._samples) + 1) * (len(self._perm)) > self.group_rows:
                 self._write_states(self._samples)
                 self._samples = []
-            self._samples.append(s)
+            # the state rows only (not the sample, which holds the estimates too)
+            n = len(s.ids)
+            rows = np.empty((n + 1, 16))
+            rows[:n, :12] = s.x
+            rows[:n, 12:] = s.ref
+            rows[n, :12] = s.target
+            rows[n, 12:] = np.nan
+            self._samples.append((s.t, rows))
             for block in s.estimates:
                 if len(block[1]):
                     self._blocks.append((s.t, *block))
@@ -202,24 +210,19 @@ class TableSink:
             self.formation_acc.formation(t, agreed)
 
     # -- row groups ------------------------------------------------------------------------
-    def _write_states(self, samples: list[Sample], end: float | None = None) -> None:
+    def _write_states(self, samples: list[tuple[float, NDArray[np.float64]]],
+                      end: float | None = None) -> None:
         n = len(self.vehicles)
         k = len(samples)
         parts_t, parts_codes, parts_rows = [], [], []
         if k:
-            t = np.array([s.t for s in samples], dtype=float)
-            x = np.stack([s.x for s in samples])
-            target = np.stack([s.target for s in samples])
-            rows = np.empty((k, n + 1, 16))
-            rows[:, :n, :12] = x
-            rows[:, :n, 12:] = np.stack([s.ref for s in samples])
-            rows[:, n, :12] = target
-            rows[:, n, 12:] = np.nan
+            t = np.array([s[0] for s in samples], dtype=float)
+            rows = np.stack([s[1] for s in samples])  # (k, n + 1, 16): vehicles, then target
             parts_t.append(np.repeat(t, n + 1))
             parts_codes.append(np.tile(self._sample_codes, k))
             parts_rows.append(rows[:, self._perm].reshape(k * (n + 1), 16))
             if self.formation_acc is not None:
-                self.formation_acc.add(t, x[:, :, :3], target[:, :3])
+                self.formation_acc.add(t, rows[:, :n, :3], rows[:, n, :3])
         times = ([0.0] if self._start_pending else []) + ([] if end is None else [end])
         for when in sorted(set(times)):
             parts_t.append(np.full(len(self.statics), float(when)))
