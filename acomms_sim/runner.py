@@ -441,7 +441,7 @@ def table_recorder(world: Any, s: Scenario, out_dir: Path | None) -> TableSink:
 
 def recorded_tables(world: Any, s: Scenario) -> tuple[pd.DataFrame, pd.DataFrame]:
     """states and estimates as tables, from a world run with the fleet's default
-    ``MemoryRecorder``: the fleet's samples, and each static node at the start and the end of
+    ``MemorySink``: the fleet's samples, and each static node at the start and the end of
     what was simulated."""
     import pandas as pd
 

@@ -73,14 +73,19 @@ def test_lost_needs_ten_seconds_in_a_row_after_settling():
     assert m["lost"] is False and m["lost_time_s"] == 0.0
 
 
-def test_collisions_counted_once_per_approach():
-    # auv2 passes within 0.5 m of auv1 twice (two approaches), staying close 1 s each time
-    t = np.round(np.arange(0, 100, 0.1), 10)
+def two_approaches(t):
+    """auv2 passes within 0.5 m of auv1 twice, at 70 s and 80 s, staying close 1 s each time."""
     tracks = ring(t, 10.0, np.radians([0, 180]))
     tracks["target"] = np.zeros((len(t), 3))
     for t0 in (70.0, 80.0):
         near = (t >= t0) & (t < t0 + 1.0)
         tracks["auv2"][near] = tracks["auv1"][near] + [0.5, 0.0, 0.0]
+    return tracks
+
+
+def test_collisions_counted_once_per_approach():
+    t = np.round(np.arange(0, 100, 0.1), 10)
+    tracks = two_approaches(t)
     m = formation_metrics(table(tracks, t), ["auv1", "auv2"], 10.0, [])
     assert m["collisions"] == 2
     assert m["min_separation_m"] == pytest.approx(0.5)
@@ -155,20 +160,16 @@ def _fed_in_pieces(tracks, t, agents, radius, cuts, log=()):
 
 
 def test_an_approach_across_two_pieces_is_one_collision_and_pieces_change_nothing():
-    # the two approaches of test_collisions_counted_once_per_approach, the first cut in two at
-    # 70.5 s (the middle of its 1 s): fed in three pieces, still 2 collisions, and every figure
-    # is the one computed from the whole table, to the last bit
-    t = np.round(np.arange(0, 100, 0.1), 10)
-    tracks = ring(t, 10.0, np.radians([0, 180]))
-    tracks["target"] = np.zeros((len(t), 3))
-    for t0 in (70.0, 80.0):
-        near = (t >= t0) & (t < t0 + 1.0)
-        tracks["auv2"][near] = tracks["auv1"][near] + [0.5, 0.0, 0.0]
-    tracks["auv1"][(t >= 150) & (t < 165), 0] = 20.0
+    # the two approaches, the first cut in two at 70.5 s (the middle of its 1 s): fed in four
+    # pieces, still 2 collisions, and every figure is the one computed from the whole table,
+    # to the last bit
+    t = np.round(np.arange(0, 200, 0.1), 10)
+    tracks = two_approaches(t)
+    tracks["auv1"][(t >= 150) & (t < 165), 0] = 20.0  # and lost for 15 s
     log = [(0, True), (1, False), (2, True)]
     whole = formation_metrics(table(tracks, t), ["auv1", "auv2"], 10.0, log)
-    pieces = _fed_in_pieces(tracks, t, ["auv1", "auv2"], 10.0, [705, 706, 900], log)
-    assert pieces["collisions"] == 2 and pieces == whole
+    pieces = _fed_in_pieces(tracks, t, ["auv1", "auv2"], 10.0, [705, 706, 1555], log)
+    assert pieces["collisions"] == 2 and pieces["lost"] and pieces == whole
     # one sample at a time
     assert _fed_in_pieces(tracks, t, ["auv1", "auv2"], 10.0, list(range(1, len(t))), log) == whole
 

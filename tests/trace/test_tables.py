@@ -28,7 +28,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 def _whole(s):
-    """The tables and figures of a run kept in memory by the fleet's MemoryRecorder and built
+    """The tables and figures of a run kept in memory by the recorder's MemorySink and built
     at the end, as every run did before the tables were streamed."""
     world = build_world(s)
     world.run()
