@@ -514,6 +514,8 @@ def _message(err: dict[str, Any]) -> str:
         return f"{_described(err.get('input'))} is not allowed"
     if t in ("too_short", "too_long", "string_too_long", "string_too_short"):
         return msg.replace("Input should have", "has").replace("String should have", "has")
+    if t == "int_parsing_size":  # pydantic's limit on the digits of a whole number
+        return f"{_described(err.get('input'))} is too large a whole number to read"
     return msg
 
 
@@ -534,6 +536,8 @@ def _expected(err: dict[str, Any]) -> str:
         return f" (expected a number < {ctx.get('lt')})"
     if t == "literal_error":
         return f" (expected {ctx.get('expected')})"
+    if t == "int_parsing_size":
+        return " (expected a whole number within the key's bounds: docs/scenario-format.md)"
     return ""
 
 
