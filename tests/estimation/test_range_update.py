@@ -9,6 +9,7 @@ import pytest
 
 import acomms_sim
 from acomms_sim.agent.estimation.bank import EstimatorBank, range_H, range_h
+from acomms_sim.agent.estimation.base import ConstantVelocity
 from acomms_sim.agent.estimation.closed_loop import delayed_position_H12, delayed_position_h12
 from acomms_sim.agent.estimation.motion import delayed_position_H, delayed_position_h
 from acomms_sim.scenario.build import build_world
@@ -42,15 +43,18 @@ def test_the_range_jacobian_matches_finite_differences(model):
     assert np.linalg.norm(H[0, :3]) == pytest.approx(1.0)  # a unit line of sight
 
 
-@pytest.mark.parametrize("model", ["constant_velocity", "closed_loop"])
+@pytest.mark.parametrize("model", ["constant_velocity", "closed_loop", "plugin"])
 def test_one_update_by_hand_on_a_line(model):
     # the subject believed at x = 10 (variance 0.25), the owner at the origin: the line of
     # sight is x, so the update is the scalar Kalman filter on x with H = 1:
     # K = 0.25 / (0.25 + R) = 0.5 for R = 0.25; x = 10 + 0.5 (11 - 10) = 10.5;
-    # P = (1 - K)^2 0.25 + K^2 R = 0.125 (Joseph form), y and z untouched
+    # P = (1 - K)^2 0.25 + K^2 R = 0.125 (Joseph form), y and z untouched; the same through a
+    # plug-in motion model (its delayed_position gives h and H)
     start = np.array([10.0, 0.0, -10.0])
     state = np.zeros(12)
     state[:3] = start
+    if model == "plugin":  # the contract's constant-velocity model (variance 0.25 too)
+        model = ConstantVelocity()
     bank = EstimatorBank("auv1", ["auv2"], {"auv2": start}, motion_model=model,
                          initial_pos_var=0.25, initial_vel_var=0.04,
                          initial_states={"auv2": state})

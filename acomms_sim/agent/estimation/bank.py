@@ -266,11 +266,19 @@ class EstimatorBank:
         """The subject's position ``delay`` s ago as a function of a filter's state (dim_x, 1),
         shape (3,), and its Jacobian (3, dim_x)."""
         model = self.model
-        if model is not None:  # a plug-in: its own delayed_position gives both
-            return ((lambda x: np.asarray(model.delayed_position(x[:, 0].copy(), delay)[0],
-                                          dtype=float).reshape(3)),
-                    (lambda x: np.asarray(model.delayed_position(x[:, 0].copy(), delay)[1],
-                                          dtype=float)))
+        if model is not None:  # a plug-in: its own delayed_position gives both at once
+            last: dict[bytes, tuple[NDArray[np.float64], NDArray[np.float64]]] = {}
+
+            def both(x: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+                key = x.tobytes()  # the EKF asks for h and H at the same state: one call
+                if key not in last:
+                    h, H = model.delayed_position(x[:, 0].copy(), delay)
+                    last.clear()
+                    last[key] = (np.asarray(h, dtype=float).reshape(3),
+                                 np.asarray(H, dtype=float))
+                return last[key]
+
+            return (lambda x: both(x)[0]), (lambda x: both(x)[1])
         if self.dim_x == 6:
             H = delayed_position_H(delay)
             return (lambda x: delayed_position_h(x[:, 0], delay)), (lambda x: H)
