@@ -39,7 +39,7 @@ from __future__ import annotations
 
 import math
 import typing
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Sequence
 from heapq import heappop, heappush
 from typing import TYPE_CHECKING
 
@@ -110,6 +110,85 @@ class Reception:
         self.delay = delay
         self.power_db = power_db
 
+
+    burst: _Burst | None = None
+    """Batched mode: the transmission this reception belongs to (its flags are kept there)."""
+    bit = 0
+    """Batched mode: its receiver's bit in the burst's masks."""
+
+
+class _Layout:
+    """Batched mode: one sender's receivers in the order their last bits arrive.
+
+    Between static nodes the order, names, distances and delays repeat from one packet to the
+    next, so they are built once per sender (and order) and shared by its bursts.
+    """
+
+    __slots__ = ("bits", "causes_of", "delays", "dists", "dmax", "dmin", "dsts", "every",
+                 "fanpos", "fpos", "nodes", "nones", "pos", "strict")
+
+    def __init__(self, n_nodes: int, order: list[int], dsts: list[str], nodes: list[int],
+                 dists: list[float], delays: list[float]) -> None:
+        self.dsts = tuple(dsts[f] for f in order)
+        self.nodes = tuple(nodes[f] for f in order)
+        self.bits = tuple(1 << j for j in self.nodes)
+        self.every = sum(self.bits)
+        self.dists = tuple(dists[f] for f in order)
+        self.delays = tuple(delays[f] for f in order)
+        self.dmin = min(delays) if delays else 0.0
+        self.dmax = max(delays) if delays else 0.0
+        self.fanpos = tuple(f + 1 for f in order)
+        """Per position: its place in the sender's fanout, from 1 (its sequence offset)."""
+        self.fpos = [0] * len(order)
+        """Per fanout index: its position here."""
+        for p, f in enumerate(order):
+            self.fpos[f] = p
+        self.pos = [-1] * n_nodes
+        """Per node index: its position here (-1: the sender)."""
+        for p, j in enumerate(self.nodes):
+            self.pos[j] = p
+        self.strict = tuple(p for p in range(len(order) - 1)
+                            if self.fanpos[p] > self.fanpos[p + 1])
+        """Positions whose next one comes earlier in the fanout: equal times there mean the
+        order is not this one."""
+        self.nones: tuple[None, ...] = (None,) * len(order)
+        self.causes_of: dict[tuple[int, int], tuple[str | None, ...]] = {}
+        """(collided mask, half-duplex mask) -> the causes in this order."""
+
+
+class _Burst:
+    """Batched mode: one transmission's receptions, at every other node.
+
+    The fate of each reception is kept as a bit in the masks (bit ``j``: node ``j``), so
+    marking the overlaps of two transmissions that overlap at every receiver is two ``or``s.
+    A reception's last bit arrives at ``ts[p] + air``.
+    """
+
+    __slots__ = ("a", "air", "causes", "col", "hd", "lay", "listen", "packet", "present",
+                 "sbit", "seq0", "snrs", "src", "t0", "t1", "te_max", "te_min", "tev", "ts",
+                 "ts_max", "ts_min")
+
+    def __init__(self, packet: Packet, src: str, a: int, t0: float, t1: float, lay: _Layout,
+                 ts: list[float], tev: list[float], seq0: int) -> None:
+        self.packet = packet
+        self.src = src
+        self.a = a
+        self.sbit = 1 << a
+        self.t0 = t0
+        self.t1 = t1
+        self.air = air = t1 - t0
+        self.lay = lay
+        self.ts = ts
+        self.tev = tev
+        self.seq0 = seq0
+        self.present = lay.every
+        self.col = self.hd = self.listen = 0
+        self.causes: list[str | None] | None = None
+        self.snrs: list[float | None] | None = None
+        self.ts_min = ts_min = t0 + lay.dmin
+        self.ts_max = ts_max = t0 + lay.dmax
+        self.te_min = ts_min + air
+        self.te_max = ts_max + air
 
 class Channel:
     """The water between the nodes.
@@ -235,13 +314,23 @@ class Channel:
         # per sender: its receivers, their links' loss models (None: no loss, skip the call)
         # and, between two static nodes, (distance, delay, level) once computed
         self._fanout: dict[str, list[Fanout]] = {}
-        # (time, seq, reception, first bit?): events of receptions nobody listens to
-        self._agenda: list[tuple[float, int, Reception, bool]] = []
+        # (time, seq, reception, first bit?): events of receptions nobody listens to; in
+        # batched mode (time, seq, burst, position): the next of a burst's to trace
+        self._agenda: list[tuple[float, int, typing.Any, typing.Any]] = []
         self._seq = 0
         self._tx_hooks = hooks.on_tx
         self._rx_hooks = hooks.on_rx
         self._rx_fields = hooks.on_rx_fields
+        self._rx_batch = hooks.on_rx_batch
         hooks.on_drop.insert(0, self._before_drop)
+        # batched mode (decided at the first transmission, see ``transmit``): per sender its
+        # current layout (all its links static), layouts by (sender, order), bursts on air
+        self._batched: bool | None = None
+        self._index = {n: j for j, n in enumerate(self.nodes)}
+        self._current: dict[str, _Layout] = {}
+        self._layouts: dict[tuple[str, tuple[int, ...]], _Layout] = {}
+        self._lossy: dict[str, list[tuple[int, str, LossModel | None]]] = {}
+        self._on_air: list[_Burst] = []
 
     def _measure(self, a: Position, b: Position) -> tuple[float, float, float]:
         """Distance (m), delay (s) and received level (dB re uPa; 0 unless needed) from a to b."""
@@ -290,10 +379,15 @@ class Channel:
         self._placed[node] = (float(position[0]), float(position[1]), float(position[2]))
         self._static.discard(node)
         self._fanout.clear()
+        self._current.clear()
+        self._layouts.clear()
 
     # -- the agenda ------------------------------------------------------------------------
     def _run_agenda(self, t: float, seq: int) -> None:
         """Handle, in order, the agenda's events before ``(t, seq)``."""
+        if self._batched:
+            self._run_bursts(t, seq)
+            return
         agenda = self._agenda
         resolve = self._resolve
         plain = self._plain and self.ranging is None
@@ -333,9 +427,117 @@ class Channel:
     def _before_drop(self, record: object) -> None:
         self._run_agenda(self.env.now, 0)
 
+    def _run_bursts(self, t: float, seq: int) -> None:
+        """Batched mode's ``_run_agenda``: each agenda entry is a burst's next reception to
+        trace; a burst's receptions are traced together as far as the next entry allows."""
+        agenda = self._agenda
+        while agenda:
+            head = agenda[0]
+            t_evt = head[0]
+            if not (t_evt < t or (t_evt == t and head[1] < seq)):
+                return
+            heappop(agenda)
+            burst: _Burst = head[2]
+            k: int = head[3]
+            # its receptions go out while they come before the next entry and the limit
+            if agenda:
+                nxt = agenda[0]
+                lt, ls = nxt[0], nxt[1]
+                if lt > t or (lt == t and ls > seq):
+                    lt, ls = t, seq
+            else:
+                lt, ls = t, seq
+            tev = burst.tev
+            lay = burst.lay
+            n = len(tev)
+            last = tev[-1]
+            if last < lt or (last == lt and burst.seq0 + lay.fanpos[-1] < ls):
+                m = n
+            else:
+                fanpos, seq0 = lay.fanpos, burst.seq0
+                m = k + 1
+                while m < n and (tev[m] < lt or (tev[m] == lt and seq0 + fanpos[m] < ls)):
+                    m += 1
+            self._emit(burst, k, m)
+            listen = burst.listen
+            if listen:
+                bits = lay.bits
+                while m < n and bits[m] & listen:
+                    m += 1
+            if m < n:
+                heappush(agenda, (tev[m], burst.seq0 + lay.fanpos[m], burst, m))
+
+    def _emit(self, burst: _Burst, k: int, m: int) -> None:
+        """Trace the receptions of ``burst`` at positions ``k`` to ``m - 1`` (its listening
+        nodes' left out: they have their own events)."""
+        lay = burst.lay
+        col, hd = burst.col, burst.hd
+        base = burst.causes
+        causes: Sequence[str | None]
+        if base is None:
+            if col | hd:
+                key = (col, hd)
+                found = lay.causes_of.get(key)
+                if found is None:
+                    found = lay.causes_of[key] = tuple(
+                        "half_duplex" if hd & b else "collision" if col & b else None
+                        for b in lay.bits)
+                causes = found
+            else:
+                causes = lay.nones
+        elif col | hd:
+            causes = ["half_duplex" if hd & b else "collision" if col & b else c
+                      for b, c in zip(lay.bits, base, strict=True)]
+        else:
+            causes = base
+        tev, dsts, ts, dists, delays, snrs = (burst.tev, lay.dsts, burst.ts, lay.dists,
+                                               lay.delays, burst.snrs)
+        listen = burst.listen
+        if k or m < len(tev) or listen:
+            keep = [p for p in range(k, m) if not lay.bits[p] & listen]
+            if len(keep) == m - k:
+                tev, dsts, ts, dists, delays, causes = (
+                    tev[k:m], dsts[k:m], ts[k:m], dists[k:m], delays[k:m], causes[k:m])
+                if snrs is not None:
+                    snrs = snrs[k:m]
+            else:
+                tev = [tev[p] for p in keep]
+                dsts = tuple(dsts[p] for p in keep)
+                ts = [ts[p] for p in keep]
+                dists = tuple(dists[p] for p in keep)
+                delays = tuple(delays[p] for p in keep)
+                causes = [causes[p] for p in keep]
+                if snrs is not None:
+                    snrs = [snrs[p] for p in keep]
+        self.receptions_resolved += len(tev)
+        pkt, src = burst.packet.id, burst.src
+        fields, records = self._rx_fields, self._rx_hooks
+        if not records and len(self._rx_batch) == len(fields):
+            for batch in self._rx_batch:
+                batch(tev, pkt, src, dsts, ts, dists, delays, causes, snrs)
+            return
+        for i, t_evt in enumerate(tev):
+            cause = causes[i]
+            snr = None if snrs is None else snrs[i]
+            outcome = "lost" if cause else "delivered"
+            for hook in fields:
+                hook(t_evt, pkt, src, dsts[i], ts[i], dists[i], delays[i], outcome, cause, snr)
+            if records:
+                record = RxRecord(t_evt, pkt, src, dsts[i], ts[i], dists[i], delays[i],
+                                  outcome, cause, snr)
+                for rec_hook in records:
+                    rec_hook(record)
+
     # -- transmit side ---------------------------------------------------------------------
     def transmit(self, modem: Modem, packet: Packet, t0: float, t1: float) -> None:
-        """Put ``packet`` on air from ``modem``'s node over ``[t0, t1]``."""
+        """Put ``packet`` on air from ``modem``'s node over ``[t0, t1]``.
+
+        In the protocol model (``collisions`` ``all`` or ``none``) without frame errors,
+        clocks, ranging or carrier sense, a transmission's receptions are handled together
+        (batched mode, decided at the first transmission): one ``_Burst`` holds them, their
+        overlaps with the other bursts on air are marked transmission by transmission, and
+        they are traced together. The trace is the same, record for record.
+        """
         agenda = self._agenda
         if agenda and agenda[0][0] < t0:
             self._run_agenda(t0, 0)
@@ -344,6 +546,13 @@ class Channel:
                       packet.dst, packet.attempt)
         for hook in self._tx_hooks:
             hook(tx)
+        batched = self._batched
+        if batched is None:
+            batched = self._batched = (self._plain and self.ranging is None
+                                       and not self.sense_levels)
+        if batched:
+            self._transmit_burst(packet, src, t0, t1)
+            return
         airtime = t1 - t0
         half_duplex = self.half_duplex
         lock_on = self.collisions == "lock_on"
@@ -432,6 +641,176 @@ class Channel:
                 heappush(agenda, (t0 + (t_end - t0), seq, rec, False))
         self._seq = seq
 
+    def _layout_now(self, src: str, t0: float, airtime: float
+                    ) -> tuple[_Layout, list[float], list[float]]:
+        """Measure ``src``'s links now (those between static nodes once) and order its
+        receivers by the time their last bits arrive (equal times: in fanout order); with
+        the first-bit and event times of each."""
+        fanout = self._fanout.get(src) or self._fanout_of(src)
+        index = self._index
+        dsts, nodes, dists, delays = [], [], [], []
+        p_src = None
+        moving = False
+        for dst, _loss, link, _active in fanout:
+            if link is None:
+                moving = True
+                if p_src is None:
+                    p_src = self.position_of(src)
+                link = self._measure(p_src, self.position_of(dst))
+            dsts.append(dst)
+            nodes.append(index[dst])
+            dists.append(link[0])
+            delays.append(link[1])
+        # the times SimPy would give: t_end = t_start + airtime, its event at t0 + (t_end - t0)
+        ts = [t0 + d for d in delays]
+        tev = [t0 + (s + airtime - t0) for s in ts]
+        order = sorted(range(len(tev)), key=tev.__getitem__)  # stable: ties in fanout order
+        if moving:
+            lay = _Layout(len(self.nodes), order, dsts, nodes, dists, delays)
+        else:
+            key = (src, tuple(order))
+            found = self._layouts.get(key)
+            if found is None:
+                found = self._layouts[key] = _Layout(len(self.nodes), order, dsts, nodes,
+                                                     dists, delays)
+            lay = self._current[src] = found
+        if src not in self._lossy:
+            lossy = [(f, dst, loss) for f, (dst, loss, _, _) in enumerate(fanout)]
+            self._lossy[src] = lossy if any(loss is not None for _, _, loss in lossy) else []
+        return lay, [ts[f] for f in order], [tev[f] for f in order]
+
+    def _transmit_burst(self, packet: Packet, src: str, t0: float, t1: float) -> None:
+        """Batched mode's ``transmit``: one ``_Burst`` for the transmission's receptions."""
+        airtime = t1 - t0
+        lay = self._current.get(src)
+        if lay is None:
+            lay, ts, tev = self._layout_now(src, t0, airtime)
+        else:
+            # every link of src static: its times in last time's order, if still in order
+            ts = [t0 + d for d in lay.delays]
+            tev = [t0 + (s + airtime - t0) for s in ts]
+            if tev != sorted(tev):
+                lay, ts, tev = self._layout_now(src, t0, airtime)
+            elif lay.strict:
+                for p in lay.strict:
+                    if tev[p] == tev[p + 1]:
+                        lay, ts, tev = self._layout_now(src, t0, airtime)
+                        break
+        a = self._index[src]
+        seq0 = self._seq
+        n = len(tev)
+        burst = _Burst(packet, src, a, t0, t1, lay, ts, tev, seq0)
+        self._seq = seq0 + n
+        # what the links' loss models and the dropout schedule say, in fanout order
+        schedule = self.schedule
+        blocked = bool(schedule)
+        lossy = self._lossy[src]
+        present = lay.every
+        if lossy or blocked:
+            fpos, dists = lay.fpos, lay.dists
+            causes: list[str | None] = [None] * n
+            snrs: list[float | None] = [None] * n
+            for f, dst, loss in lossy or [(f, d, None) for f, d in enumerate(
+                    self._fanout_dsts(src))]:
+                p = fpos[f]
+                cause = snr_db = None
+                if loss is not None:
+                    verdict = loss.evaluate(dists[p])
+                    cause, snr_db = verdict.cause, verdict.snr_db
+                if blocked:
+                    t_end = ts[p] + airtime
+                    if schedule.rx_blocked(dst, ts[p], t_end):
+                        cause = "rx_dropout"
+                    elif schedule.link_blocked(src, dst, ts[p], t_end):
+                        cause = "link_down"
+                causes[p], snrs[p] = cause, snr_db
+                if cause is not None and cause in _UNHEARD:
+                    present &= ~lay.bits[p]
+            burst.causes, burst.snrs, burst.present = causes, snrs, present
+        # overlaps with the bursts on air: half duplex both ways, then collisions
+        half_duplex = self.half_duplex
+        if half_duplex:
+            self._last_tx[src] = (t0, t1)
+        collide = self.collisions == "all"
+        sbit = burst.sbit
+        ts_min, ts_max, te_min, te_max = burst.ts_min, burst.ts_max, burst.te_min, burst.te_max
+        col = hd = 0
+        live = []
+        for other in self._on_air:
+            if other.te_max <= t0:
+                continue  # every reception of it ended: it overlaps nothing from now on
+            live.append(other)
+            if half_duplex:
+                if other.present & sbit:  # it arrives at src, which now transmits
+                    q = other.lay.pos[a]
+                    start = other.ts[q]
+                    if start < t1 and t0 < start + other.air:
+                        other.hd |= sbit
+                obit = other.sbit
+                if present & obit:  # this arrives at other's sender while it transmits
+                    start = ts[lay.pos[other.a]]
+                    if other.t0 < start + airtime and start < other.t1:
+                        hd |= obit
+            if collide:
+                common = other.present & present
+                if not common:
+                    continue
+                if other.ts_max < te_min and ts_max < other.te_min:
+                    other.col |= common  # they overlap at every receiver
+                    col |= common
+                elif not (other.ts_min >= te_max or ts_min >= other.te_max):
+                    opos, ots, oair = other.lay.pos, other.ts, other.air
+                    for p, b in enumerate(lay.bits):
+                        if common & b:
+                            start, ostart = ts[p], ots[opos[lay.nodes[p]]]
+                            if ostart < start + airtime and start < ostart + oair:
+                                other.col |= b
+                                col |= b
+        burst.col, burst.hd = col, hd
+        live.append(burst)
+        self._on_air = live
+        # a node listens if something is called at its receptions' last bits
+        k = 0
+        if self.receivers or self.taps or self.handlers or self.range_receivers:
+            index = self._index
+            listen = lay.every & sum(
+                1 << index[node] for node in (self.receivers.keys() | self.taps.keys()
+                                              | self.handlers.keys()
+                                              | self.range_receivers.keys()))
+            if listen:
+                burst.listen = listen
+                self._listeners(burst, listen)
+                bits = lay.bits
+                while k < n and bits[k] & listen:
+                    k += 1
+        if k < n:
+            heappush(self._agenda, (tev[k], seq0 + lay.fanpos[k], burst, k))
+
+    def _fanout_dsts(self, src: str) -> list[str]:
+        return [dst for dst, _, _, _ in self._fanout[src]]
+
+    def _listeners(self, burst: _Burst, listen: int) -> None:
+        """Batched mode: an event for each reception at a listening node, at its last bit,
+        created in fanout order (SimPy orders events of equal times by creation)."""
+        lay, ts, t0 = burst.lay, burst.ts, burst.t0
+        bits, fpos = lay.bits, lay.fpos
+        timeout = self.env.timeout
+        on_last_bit = self._on_last_bit
+        for f in range(len(ts)):
+            p = fpos[f]
+            bit = bits[p]
+            if bit & listen:
+                t_end = ts[p] + burst.air
+                rec = Reception(burst.packet, burst.src, lay.dsts[p], ts[p], t_end,
+                                lay.dists[p], lay.delays[p], 0.0)
+                if burst.causes is not None:
+                    cause = burst.causes[p]
+                    rec.cause, rec.snr_db = cause, typing.cast(list, burst.snrs)[p]
+                    rec.present = cause is None or cause not in _UNHEARD
+                rec.seq = burst.seq0 + f + 1
+                rec.burst, rec.bit = burst, bit
+                timeout(t_end - t0, rec).callbacks.append(on_last_bit)
+
     # -- receive side ----------------------------------------------------------------------
     def _min_sinr_db(self, rec: Reception) -> float:
         """The lowest SINR over the reception: interference only rises at an interferer's start,
@@ -489,6 +868,10 @@ class Channel:
 
     def _on_last_bit(self, event: simpy.Event) -> None:
         rec = typing.cast(Reception, event.value)
+        burst = rec.burst
+        if burst is not None:  # batched mode: its flags are the burst's bits
+            rec.collided = bool(burst.col & rec.bit)
+            rec.half_duplex = bool(burst.hd & rec.bit)
         now = self.env.now
         agenda = self._agenda
         if agenda and agenda[0][0] <= now:

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 import numbers
+import operator
 import struct
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -236,13 +237,45 @@ class CompactEncoding:
     name: str = "compact"
     _bits: tuple[int, ...] = field(init=False, repr=False, compare=False, default=())
 
+    _plan: tuple[tuple[float, float, float, int], ...] = field(
+        init=False, repr=False, compare=False, default=())
+    _get: Any = field(init=False, repr=False, compare=False, default=None)
+    _pad: int = field(init=False, repr=False, compare=False, default=0)
+
     def __post_init__(self) -> None:
-        object.__setattr__(self, "_bits", tuple(f.bits for f in self.fields))
+        bits = tuple(f.bits for f in self.fields)
+        object.__setattr__(self, "_bits", bits)
+        # encode's fast path: (minimum, maximum, resolution, bits) per field, the values
+        # read in one call, and the padding to whole bytes
+        fixed = len(self.fields) > 1 and all(type(f) is FieldSpec for f in self.fields)
+        if fixed:
+            object.__setattr__(self, "_plan", tuple(
+                (f.minimum, f.maximum, f.resolution, b)
+                for f, b in zip(self.fields, bits, strict=True)))
+            object.__setattr__(self, "_get", operator.attrgetter(*(f.name for f in self.fields)))
+        object.__setattr__(self, "_pad", -sum(bits) % 8)
 
     def size_bytes(self) -> int:
         return (sum(self._bits) + 7) // 8
 
     def encode(self, message: PositionMessage) -> bytes:
+        get = self._get
+        if get is not None and type(message) is PositionMessage:
+            # pack_fields for float values within bounds (every own-position broadcast),
+            # the same arithmetic inline; anything else goes through it (and its errors)
+            word = 0
+            try:
+                values = get(message)
+            except AttributeError:
+                values = ()
+            if len(values) == len(self._plan):
+                for v, (lo, hi, res, b) in zip(values, self._plan, strict=True):
+                    if type(v) is not float or not lo <= v <= hi:
+                        break
+                    word = (word << b) | round((v - lo) / res)
+                else:
+                    pad = self._pad
+                    return (word << pad).to_bytes((sum(self._bits) + pad) // 8, "big")
         return pack_fields(self.fields, message, self._bits)
 
     def decode(self, data: bytes) -> PositionMessage:

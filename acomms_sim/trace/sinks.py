@@ -14,7 +14,9 @@ from __future__ import annotations
 import json
 import math
 import time
+import typing
 from collections import Counter, defaultdict
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any
@@ -40,6 +42,17 @@ class _Raw(str):
         return str(self)
 
 
+class _Fates(dict[str | None, str]):
+    """cause -> the text of ``outcome``, ``cause`` and a null ``snr_db``, made when first
+    asked for."""
+
+    def __missing__(self, cause: str | None) -> str:
+        text = "null" if cause is None else f'"{cause}"'
+        fate = self[cause] = (f'"outcome": "{"lost" if cause else "delivered"}", '
+                              f'"cause": {text}, "snr_db": ')
+        return fate
+
+
 class JsonlSink:
     """Writes trace.jsonl: a header line, then one line per record, in the order received.
 
@@ -62,6 +75,9 @@ class JsonlSink:
         self._names: dict[str, str] = {}
         self._links: dict[tuple[str, str, float, float], tuple[str, str]] = {}
         self._fates: dict[tuple[str, str | None], str] = {}
+        self._fate_of = _Fates()
+        self._batches: dict[tuple[str, tuple[str, ...], tuple[float, ...], tuple[float, ...]],
+                            tuple[tuple[str, str], ...]] = {}
         self._buf: list[str] = []
         # Strict JSON: a header value that is not finite is written as null.
         self._fh.write(dumps_strict({"schema": SCHEMA, **header}) + "\n")
@@ -108,9 +124,20 @@ class JsonlSink:
         # written otherwise, so traces without them are as they always were)
         tail = ("" if r.dst is None else f', "dst": {self._n(r.dst)}') + (
             "" if r.attempt is None else f', "attempt": {r.attempt}')
-        self._write(f'{{"t": {_f(r.t)}, "ev": "tx", "pkt": {r.pkt}, "src": {self._n(r.src)}, '
-                    f'"bytes": {r.bytes}, "t_end": {_f(r.t_end)}, "msg": {json.dumps(r.msg)}, '
-                    f'"t_gen": {_f(r.t_gen)}{tail}}}\n')
+        t, t_end, t_gen = r.t, r.t_end, r.t_gen
+        if type(t) is float and type(t_end) is float and type(t_gen) is float:
+            total = t + t_end + t_gen
+            if total - total == 0.0:  # all finite: repr is what _f writes
+                buf = self._buf
+                buf.append(f'{{"t": {t!r}, "ev": "tx", "pkt": {r.pkt}, "src": {self._n(r.src)}, '
+                           f'"bytes": {r.bytes}, "t_end": {t_end!r}, "msg": {self._n(r.msg)}, '
+                           f'"t_gen": {t_gen!r}{tail}}}\n')
+                if len(buf) >= 512:
+                    self._drain()
+                return
+        self._write(f'{{"t": {_f(t)}, "ev": "tx", "pkt": {r.pkt}, "src": {self._n(r.src)}, '
+                    f'"bytes": {r.bytes}, "t_end": {_f(t_end)}, "msg": {json.dumps(r.msg)}, '
+                    f'"t_gen": {_f(t_gen)}{tail}}}\n')
 
     def rx(self, r: RxRecord) -> None:
         self.rx_fields(r.t, r.pkt, r.src, r.dst, r.t_start, r.dist_m, r.delay_s, r.outcome,
@@ -150,6 +177,46 @@ class JsonlSink:
                                f', "frames": {frames}, "frames_ok": {frames_ok}')
                        + ('}\n' if range_m is None else f', "range_m": {_f(range_m)}}}\n'))
         if len(buf) >= 512:  # as _write does, without the call
+            self._drain()
+
+    def rx_batch(self, t: Sequence[float], pkt: int, src: str, dst: tuple[str, ...],
+                 t_start: Sequence[float], dist_m: tuple[float, ...],
+                 delay_s: tuple[float, ...], cause: Sequence[str | None],
+                 snr_db: Sequence[float | None] | None = None) -> None:
+        """Several receptions of packet ``pkt`` (``link.hooks``): the lines ``rx_fields``
+        writes for them, one by one, formatted together."""
+        if not math.isfinite(sum(t) + sum(t_start)):  # NaN or infinite (rare): one by one
+            for i, ti in enumerate(t):
+                c = cause[i]
+                self.rx_fields(ti, pkt, src, dst[i], t_start[i], dist_m[i], delay_s[i],
+                               "lost" if c else "delivered", c,
+                               None if snr_db is None else snr_db[i])
+            return
+        # what the same receivers, distances and delays repeat is formatted once
+        key = (src, dst, dist_m, delay_s)
+        links = self._batches.get(key)
+        if links is None:
+            if len(self._batches) >= 4096:
+                self._batches.clear()
+            links = self._batches[key] = tuple(
+                (f', "src": {self._n(src)}, "dst": {self._n(d)}, "t_start": ',
+                 f', "dist_m": {_f(x)}, "delay_s": {_f(y)}, ')
+                for d, x, y in zip(dst, dist_m, delay_s, strict=True))
+        head = f', "ev": "rx", "pkt": {pkt}'
+        # t and t_start are Python floats from the channel: repr is exact JSON
+        if snr_db is None:
+            fates = self._fate_of
+            lines = [f'{{"t": {ti!r}{head}{a}{si!r}{b}{fates[c]}null}}\n'
+                     for ti, si, (a, b), c in zip(t, t_start, links, cause, strict=True)]
+        else:
+            fates = self._fate_of
+            lines = [f'{{"t": {ti!r}{head}{a}{si!r}{b}{fates[c]}'
+                     f'{"null" if v is None else _f(v)}}}\n'
+                     for ti, si, (a, b), c, v in zip(t, t_start, links, cause, snr_db,
+                                                     strict=True)]
+        buf = self._buf
+        buf.extend(lines)
+        if len(buf) >= 512:
             self._drain()
 
     def drop(self, r: DropRecord) -> None:
@@ -328,6 +395,72 @@ class CommsCounter:
             if t_gen > state[1]:
                 state[2] += state[1] * (t - state[0])
                 state[0], state[1] = t, t_gen
+
+    def rx_batch(self, t: Sequence[float], pkt: int, src: str, dst: tuple[str, ...],
+                 t_start: Sequence[float], dist_m: tuple[float, ...],
+                 delay_s: tuple[float, ...], cause: Sequence[str | None],
+                 snr_db: Sequence[float | None] | None = None) -> None:
+        """Several receptions of packet ``pkt`` (``link.hooks``): what ``rx_fields`` does for
+        each, in the same order (the same sums, to the last bit), counted together."""
+        n = len(t)
+        packet = self._open.get(pkt)
+        if not n:
+            return
+        if packet is None or packet[1] < n:  # not from this run's transmissions: one by one
+            for i, ti in enumerate(t):
+                c = cause[i]
+                self.rx_fields(ti, pkt, src, dst[i], t_start[i], dist_m[i], delay_s[i],
+                               "lost" if c else "delivered", c)
+            return
+        self.receptions += n
+        t_gen, left, kind, to, payload = packet
+        if left <= n:
+            del self._open[pkt]
+        else:
+            packet[1] = left - n
+        kind.receptions += n
+        lost = self.lost_by_cause
+        if None not in cause:  # nothing delivered (most receptions of a busy channel)
+            first = cause[0]
+            if cause.count(first) == n:
+                lost[typing.cast(str, first)] += n
+            else:
+                for c in cause:
+                    lost[typing.cast(str, c)] += 1
+            return
+        done = 0
+        duration = self.duration
+        total = self._latency_sum
+        # a broadcast's deliveries as ``kind.deliver`` would count them, one by one
+        k_sum, k_max = kind.latency_sum_s, kind.latency_max_s
+        for i, c in enumerate(cause):
+            if c is not None:
+                lost[c] += 1
+                continue
+            ti = t[i]
+            d = dst[i]
+            latency = ti - t_gen
+            done += 1
+            if to is None:
+                k_sum += latency
+                if k_max is None or latency > k_max:
+                    k_max = latency
+            elif to == d and pkt not in self._unicast_done:
+                self._unicast_done.add(pkt)
+                kind.deliver(latency, payload)
+            total += latency
+            if ti <= duration:
+                state = self._aoi[(d, src)]
+                if t_gen > state[1]:
+                    state[2] += state[1] * (ti - state[0])
+                    state[0], state[1] = ti, t_gen
+        self._latency_sum = total
+        if to is None:
+            kind.messages_delivered += done
+            kind.payload_bytes_delivered += done * payload
+            kind.latency_sum_s, kind.latency_max_s = k_sum, k_max
+        kind.delivered += done
+        self.delivered += done
 
     def drop(self, r: DropRecord) -> None:
         self.drops_by_cause[r.cause] += 1

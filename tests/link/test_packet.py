@@ -16,6 +16,7 @@ from acomms_sim.link.packet import (
     Packet,
     PositionMessage,
     frame_payload,
+    pack_fields,
 )
 
 
@@ -67,3 +68,17 @@ def test_packet_bytes_on_air():
     assert p.bytes_on_air == 23
     with pytest.raises(AttributeError):
         p.src = "auv2"  # type: ignore[misc]
+
+
+def test_compact_encode_fast_path_is_pack_fields():
+    # the own-position message's codes by hand: t 12.34 s / 0.01 = 1234 (24 bits), x
+    # (1 + 5000) / 0.01 = 500100, y (-2 + 5000) / 0.01 = 499800 (20 bits each), z
+    # (-10 + 1000) / 0.01 = 99000 (17 bits): 81 bits, 7 of padding, 11 bytes
+    enc = CompactEncoding()
+    word = ((((1234 << 20) | 500100) << 20 | 499800) << 17 | 99000) << 7
+    assert enc.encode(PositionMessage(12.34, 1.0, -2.0, -10.0)) == word.to_bytes(11, "big")
+    # ints and out-of-bounds values take pack_fields' path: the same bytes, the same error
+    ints = PositionMessage(12, 1, -2, -10)  # type: ignore[arg-type]
+    assert enc.encode(ints) == pack_fields(enc.fields, ints)
+    with pytest.raises(EncodingError, match="field 'x' = 6000.0 is outside"):
+        enc.encode(PositionMessage(1.0, 6000.0, 0.0, 0.0))
