@@ -45,6 +45,12 @@ class Plant:
         self.direct = np.zeros(n, dtype=bool)
         """Vehicles whose thrust a behaviour commands directly (the autopilot is bypassed)."""
         self.direct_thrust = np.zeros((n, params.allocation.shape[1]))
+        if params.deadband_compensation and (gains.params is params or gains.params == params):
+            # load the compiled kernels now (from numba's cache; on a machine's first run,
+            # compile them), while the world is built, not inside the timed run
+            from acomms_sim.agent.control.compiled import law_constants, warm_up
+
+            warm_up(law_constants(gains, params))
 
     def position(self, i: int) -> tuple[float, float, float]:
         """Vehicle ``i``'s true position (m)."""

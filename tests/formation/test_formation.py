@@ -107,3 +107,37 @@ def test_agreement_at_exactly_the_tolerance_does_not_depend_on_round_off():
         assert not here.agrees_with(three, tol)  # 15 degrees: beyond the tolerance
     # across the wrap: candidates 71 (355 deg) and 1 (5 deg) are 10 degrees apart
     assert Assignment(grid[[71, 0]]).agrees_with(Assignment(grid[[1, 2]]), tol)
+
+
+def _paper_score_numpy(positions, target, radius, candidates=72, w=2.0):
+    """The readable numpy form the compiled greedy loop replaced (the specification)."""
+    p = np.asarray(positions, dtype=float)[:, :2]
+    c0 = np.asarray(target, dtype=float)[:2]
+    angles = 2.0 * np.pi * np.arange(candidates) / candidates
+    pts = c0 + radius * np.stack([np.cos(angles), np.sin(angles)], axis=1)
+    rel = p - c0
+    own = np.arctan2(rel[:, 1], rel[:, 0])
+    slots = c0 + radius * np.stack([np.cos(own), np.sin(own)], axis=1)
+    chosen = []
+    for k in range(len(p)):
+        travel = np.linalg.norm(pts - p[k], axis=1)
+        others = np.delete(slots, k, axis=0)
+        clearance = (np.min(np.linalg.norm(pts[:, None] - others[None], axis=2), axis=1)
+                     if len(others) else np.zeros(len(pts)))
+        chosen.append(int(np.argmin(travel - w * clearance)))
+        slots[k] = pts[chosen[-1]]
+    return tuple(chosen)
+
+
+def test_paper_score_compiled_is_the_numpy_reading_bit_for_bit():
+    rng = np.random.default_rng(3)
+    for _ in range(300):
+        n = int(rng.integers(1, 13))
+        p, c = rng.normal(0, 15, (n, 3)), rng.normal(0, 3, 3)
+        assert paper_score(p, c, 10.0).key == _paper_score_numpy(p, c, 10.0)
+    # by hand: three robots at 0, 90 and 180 deg on the 10 m circle about the origin, 4
+    # candidates (0, 90, 180, 270 deg): each is already on a candidate and the clearance
+    # term (w = 2) keeps them there (robot 0: travel 0, clearance 10 sqrt 2 -> -28.3; the
+    # empty 270 deg point: travel 14.1, clearance 14.1 -> -14.1)
+    three = [[10.0, 0.0], [0.0, 10.0], [-10.0, 0.0]]
+    assert paper_score(three, [0.0, 0.0], 10.0, candidates=4).key == (0, 1, 2)

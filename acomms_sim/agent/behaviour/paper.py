@@ -49,6 +49,7 @@ from acomms_sim.agent.estimation.closed_loop import (
     closed_loop_step,
     delayed_position_h12,
 )
+from acomms_sim.agent.formation import scoring
 from acomms_sim.agent.formation.base import Assignment
 from acomms_sim.agent.planner import moving_setpoint
 from acomms_sim.agent.tracking import TargetTracker
@@ -131,6 +132,8 @@ class PaperAgent(Behaviour):
         self.tracker = TargetTracker(mission.target_start,
                                      s.pinger_noise_m**2 + s.nav_error_m**2,
                                      s.target_process_noise, self._fq_cache)
+        if s.strategy is scoring.paper_score:
+            scoring.warm_up()
 
     # -- what it hears ----------------------------------------------------------------------
     def on_target_fix(self, ctx: AgentContext, fix: TargetFix) -> None:

@@ -271,12 +271,18 @@ def _thrust_jacobian(x: _F64, ref: _F64, ff: _F64, split: _F64, limits: _F64, z:
     dz[4, 0], dz[4, 1], dz[4, 5] = -sp, cp, -z[3]
     for j in range(2, 12):
         dz[3 + j, j] = 1.0
+    # dparts = split' dz, each element summed over r in ascending order with dz's zeros
+    # skipped (most of it: a sum from +0.0 never turns -0.0, and x + 0.0 is x): the bits of
+    # the plain triple loop
     for c in range(2 * m):
         for k in range(12):
-            acc = 0.0
-            for r in range(15):
-                acc += dz[r, k] * split[r, c]
-            dparts[c, k] = acc
+            dparts[c, k] = 0.0
+    for r in range(15):
+        for k in range(12):
+            d = dz[r, k]
+            if d != 0.0:
+                for c in range(2 * m):
+                    dparts[c, k] += d * split[r, c]
     hi, lo = limits[0], limits[1]
     # d alpha: alpha = min_j ratio_j where it lies strictly inside (0, 1)
     arg = -1
@@ -509,6 +515,8 @@ def predict_closed_loop(X: _F64, P: _F64, Q: _F64, slot: _F64, vel: _F64, face: 
     xk, xs = np.empty(12), np.empty(12)
     kv = np.empty((4, 12))
     FP = np.empty((12, 12))
+    DT = np.empty((12, 12))
+    row = np.empty(12)
     for i in range(M):
         for r in range(12):
             xk[r] = xc[i, r]
@@ -530,14 +538,23 @@ def predict_closed_loop(X: _F64, P: _F64, Q: _F64, slot: _F64, vel: _F64, face: 
                             Ds[c, k] = D[c, k] + w * dk[s - 1, c, k]
                 _rhs(xs, b[i], term_weight, term_row, gathers, f, kv[s])
                 _rhs_jacobian(xs, term_weight, term_row, gathers, factor_state, f, df, J)
+                # dk = J Ds (+ [0; db]): each element summed over q in ascending order as
+                # the plain triple loop, but with the loop over k innermost (independent
+                # sums: the compiler keeps them in vector registers) and J's zeros skipped
+                # (a sum from +0.0 never turns -0.0, and x + 0.0 is x): the same bits
                 for r in range(12):
                     for k in range(12):
-                        acc = 0.0
-                        for q in range(12):
-                            acc += J[r, q] * Ds[q, k]
-                        if r >= 6:
-                            acc += db[i, r - 6, k]
-                        dk[s, r, k] = acc
+                        row[k] = 0.0
+                    for q in range(12):
+                        jr = J[r, q]
+                        if jr != 0.0:
+                            for k in range(12):
+                                row[k] += jr * Ds[q, k]
+                    if r >= 6:
+                        for k in range(12):
+                            row[k] += db[i, r - 6, k]
+                    for k in range(12):
+                        dk[s, r, k] = row[k]
             if rk4:
                 for c in range(12):
                     xk[c] = xk[c] + (((kv[1, c] + kv[2, c]) * 2.0 + kv[0, c]) + kv[3, c]) * sixth
@@ -551,19 +568,28 @@ def predict_closed_loop(X: _F64, P: _F64, Q: _F64, slot: _F64, vel: _F64, face: 
                         D[c, k] = D[c, k] + h * dk[0, c, k]
         for c in range(12):
             X[i, c, 0] = xk[c]
-        # P = F P F' + Q
+        # P = F P F' + Q, each element summed over q in ascending order as the plain
+        # triple loops, the loop over columns innermost (see dk above): the same bits
         for r in range(12):
             for c in range(12):
-                acc = 0.0
-                for q in range(12):
-                    acc += D[r, q] * P[i, q, c]
-                FP[r, c] = acc
+                row[c] = 0.0
+            for q in range(12):
+                d = D[r, q]
+                for c in range(12):
+                    row[c] += d * P[i, q, c]
+            for c in range(12):
+                FP[r, c] = row[c]
+            for c in range(12):
+                DT[r, c] = D[c, r]
         for r in range(12):
             for c in range(12):
-                acc = 0.0
-                for q in range(12):
-                    acc += FP[r, q] * D[c, q]
-                P[i, r, c] = acc + Q[r, c]
+                row[c] = 0.0
+            for q in range(12):
+                fq = FP[r, q]
+                for c in range(12):
+                    row[c] += fq * DT[q, c]
+            for c in range(12):
+                P[i, r, c] = row[c] + Q[r, c]
 
 
 def plant_step(x: _F64, ref: _F64, c: LawConstants, dt: float, substeps: int | None,

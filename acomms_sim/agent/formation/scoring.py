@@ -22,8 +22,12 @@ middle of its gap (with w = 1 the two gradients cancel along the circle and spac
 
 from __future__ import annotations
 
+import functools
+import math
+
+import numba
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from acomms_sim.agent.formation.base import Assignment, candidates_on_circle
 
@@ -50,25 +54,55 @@ def paper_score(positions: ArrayLike, target: ArrayLike, radius: float, *,
     Assignment
         Each robot's chosen candidate (``key``: candidate indices).
     """
-    p = np.asarray(positions, dtype=float)[:, :2]
+    p = np.ascontiguousarray(np.asarray(positions, dtype=float)[:, :2])
     c0 = np.asarray(target, dtype=float)[:2]
-    angles = candidates_on_circle(candidates)
-    pts = c0 + radius * np.stack([np.cos(angles), np.sin(angles)], axis=1)  # (m, 2)
+    angles, unit = _unit_circle(candidates)
+    pts = c0 + radius * unit  # (m, 2)
     rel = p - c0
     own_angle = np.arctan2(rel[:, 1], rel[:, 0])
     circle_pts = c0 + radius * np.stack([np.cos(own_angle), np.sin(own_angle)], axis=1)
-    n = len(p)
-    chosen = np.empty(n, dtype=int)
-    slot_pts = circle_pts.copy()
-    for k in range(n):
-        travel = np.linalg.norm(pts - p[k], axis=1)
-        others = np.delete(slot_pts, k, axis=0)
-        if len(others):
-            clearance = np.min(np.linalg.norm(pts[:, None, :] - others[None, :, :], axis=2),
-                               axis=1)
-        else:
-            clearance = np.zeros(len(pts))
-        score = travel - spacing_weight * clearance
-        chosen[k] = int(np.argmin(score))  # ties: the lowest index, so agents agree
-        slot_pts[k] = pts[chosen[k]]
+    chosen = np.empty(len(p), dtype=np.int64)
+    _greedy(pts, p, circle_pts, float(spacing_weight), chosen)
     return Assignment(angles[chosen], tuple(int(i) for i in chosen))
+
+
+@functools.lru_cache(maxsize=8)
+def _unit_circle(candidates: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The candidates' angles (m,) and their points on the unit circle (m, 2), read-only."""
+    angles = candidates_on_circle(candidates)
+    unit = np.stack([np.cos(angles), np.sin(angles)], axis=1)
+    angles.flags.writeable = unit.flags.writeable = False
+    return angles, unit
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _greedy(pts: NDArray[np.float64], p: NDArray[np.float64], slot_pts: NDArray[np.float64],
+            w: float, chosen: NDArray[np.int64]) -> None:  # pragma: no cover (compiled)
+    """The greedy sequence of the module docstring, compiled: robot k in agent order takes
+    the candidate of lowest ``|p_k - c| - w min_{j != k} |c - s_j|`` (ties: the lowest index),
+    and its slot becomes ``s_k``. The arithmetic is numpy's (``linalg.norm`` of a 2-vector is
+    ``sqrt(dx*dx + dy*dy)``, summed in that order), so the choices are the same bit for bit.
+    ``slot_pts`` (n, 2) is overwritten with the slots."""
+    n, m = p.shape[0], pts.shape[0]
+    for k in range(n):
+        best, best_i = math.inf, 0
+        for i in range(m):
+            dx, dy = pts[i, 0] - p[k, 0], pts[i, 1] - p[k, 1]
+            travel = math.sqrt(dx * dx + dy * dy)
+            clearance = math.inf if n > 1 else 0.0
+            for j in range(n):
+                if j != k:
+                    ex, ey = pts[i, 0] - slot_pts[j, 0], pts[i, 1] - slot_pts[j, 1]
+                    clearance = min(clearance, math.sqrt(ex * ex + ey * ey))
+            score = travel - w * clearance
+            if score < best or i == 0 or (score != score and best == best):  # NaN: argmin's
+                best, best_i = score, i
+        chosen[k] = best_i
+        slot_pts[k, 0] = pts[best_i, 0]
+        slot_pts[k, 1] = pts[best_i, 1]
+
+
+def warm_up() -> None:
+    """Load the compiled kernel (or compile it, on a machine's first run) outside a timed
+    run."""
+    paper_score(np.array([[1.0, 0.0], [0.0, 1.0]]), np.zeros(2), 1.0, candidates=4)
