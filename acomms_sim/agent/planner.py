@@ -15,6 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from acomms_sim.agent.control.autopilot import feedforward_thrust, force_to_thrust
+from acomms_sim.agent.control.compiled import moving_setpoints
 from acomms_sim.agent.dynamics.params import VehicleParams
 
 
@@ -81,7 +82,8 @@ class Planner:
     def update(self, t: float, psi: NDArray[np.float64]) -> None:
         """The references at ``t`` (yaw ``psi`` (n,) of the vehicles now, for the body-axes
         feed-forward), and the thrust that holds their velocities against drag."""
-        moving_setpoint(self.ref, self.slot, self.vel, self.face, t - self.t0, psi)
+        # moving_setpoint's arithmetic compiled, bit for bit (tests/agent/test_compiled.py)
+        moving_setpoints(self.ref, self.slot, self.vel, self.face, t - self.t0[:, 0], psi)
         fixed = ~np.isnan(self.yaw)
         if fixed.any():
             self.ref[fixed, 5] = self.yaw[fixed]

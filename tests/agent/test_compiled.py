@@ -11,6 +11,8 @@ docs/performance.md).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -75,14 +77,25 @@ def test_the_position_offset_is_the_navigation_error_the_autopilot_sees():
     assert np.allclose(ours, spec, rtol=0, atol=1e-12)
 
 
-def test_moving_setpoints_is_the_fleets_formula():
+def test_moving_setpoints_is_the_fleets_formula_bit_for_bit():
+    # the planner runs the kernel in place of the numpy form: the same operations in the
+    # same order (no fastmath), so the same bits
     rng = np.random.default_rng(9)
-    slot, vel, face = (rng.normal(0, 5, (4, 3)) for _ in range(3))
-    psi = rng.uniform(-3, 3, 4)
-    ref = np.zeros((4, 12))
-    C.moving_setpoints(ref, slot, vel, face, np.full(4, 0.7), psi)
-    assert np.allclose(ref, moving_setpoint(np.zeros((4, 12)), slot, vel, face, 0.7, psi),
-                       rtol=0, atol=1e-13)
+    for n in (1, 4, 24):
+        slot, vel, face = (rng.normal(0, 5, (n, 3)) for _ in range(3))
+        psi, lead = rng.uniform(-3, 3, n), rng.uniform(0, 2, n)
+        ref = np.zeros((n, 12))
+        C.moving_setpoints(ref, slot, vel, face, lead, psi)
+        assert np.array_equal(
+            ref, moving_setpoint(np.zeros((n, 12)), slot, vel, face, lead[:, None], psi))
+    # by hand: a slot at (1, 2, 3) moving at (1, 0, 0) for 2 s is at (3, 2, 3), facing a
+    # point at (3, 5, 3) (moved to (5, 5, 3)): yaw atan2(3, 2); body velocity at yaw 0: (1, 0, 0)
+    ref = np.zeros((1, 12))
+    C.moving_setpoints(ref, np.array([[1.0, 2, 3]]), np.array([[1.0, 0, 0]]),
+                       np.array([[3.0, 5, 3]]), np.array([2.0]), np.array([0.0]))
+    assert ref[0, :3].tolist() == [3.0, 2.0, 3.0]
+    assert ref[0, 5] == pytest.approx(math.atan2(3, 2))
+    assert ref[0, 6:9].tolist() == [1.0, 0.0, 0.0]
 
 
 @pytest.mark.parametrize("method", ["euler", "rk4"])

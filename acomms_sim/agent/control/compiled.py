@@ -453,40 +453,21 @@ def _integrate(x: _F64, b: _F64, k1: _F64, h: float, substeps: int, rk4: bool, x
 
 
 @_jit
-def predict_closed_loop(X: _F64, P: _F64, Q: _F64, slot: _F64, vel: _F64, face: _F64,
-                        lead: _F64, dt: float, rk4: bool, bounds: _F64,
-                        factor_state: NDArray[np.int64], split: _F64, ff_map: _F64,
-                        drag: _F64, allocation: _F64, minv: _F64, term_weight: _F64,
-                        term_row: NDArray[np.int64], gathers: NDArray[np.int64], rate: _F64,
-                        limits: _F64) -> None:
-    """One estimator step of M closed-loop filters, in place: X (M, 12, 1), P (M, 12, 12).
-
-    Each filter's subject is steered to the set-point its observer planned (``slot``, ``vel``,
-    ``face`` (M, 3) carried ``lead`` (M,) s), ``x = f(x)`` and ``P = F P F' + Q`` with the Jacobian
-    ``F`` of ``f`` in closed form. The step count is automatic, the largest over all filters.
-    """
-    M, m = X.shape[0], split.shape[1] // 2
+def _prepare(lo: int, hi: int, X: _F64, ref: _F64, dt: float, bounds: _F64, split: _F64,
+             ff_map: _F64, drag: _F64, allocation: _F64, minv: _F64, ML: _F64,
+             term_weight: _F64, term_row: NDArray[np.int64], gathers: NDArray[np.int64],
+             rate: _F64, limits: _F64, xc: _F64, mask: _F64, b: _F64, db: _F64,
+             k1: _F64) -> float:
+    """Filters lo..hi-1 at the start of the step: the clipped state ``xc`` and the clip's
+    derivative ``mask``, the input rates ``b`` and their Jacobian ``db``, the first slope
+    ``k1``; returns their largest damping rate constant."""
+    m = split.shape[1] // 2
     z, parts, thrust, tau = np.empty(15), np.empty(2 * m), np.empty(m), np.empty(6)
     dz, dparts = np.empty((15, 12)), np.empty((2 * m, 12))
     dthrust = np.empty((m, 12))
-    f, df, ff = np.empty(20), np.empty(20), np.empty(m)
-    ref = np.zeros((M, 12))
-    xc = np.empty((M, 12))
-    mask = np.empty((M, 12))
-    b = np.empty((M, 6))
-    db = np.empty((M, 6, 12))  # d (input rates) / d x, at the start of the step
-    k1 = np.empty((M, 12))
-    psi = np.empty(M)
-    ML = np.zeros((6, m))  # M^-1 L: d (input rates) / d thrust
-    for r in range(6):
-        for j in range(m):
-            for q in range(6):
-                ML[r, j] += minv[r, q] * allocation[q, j]
-    for i in range(M):
-        psi[i] = X[i, 5, 0]
-    moving_setpoints(ref, slot, vel, face, lead, psi)
+    f, ff = np.empty(20), np.empty(m)
     worst = 0.0
-    for i in range(M):
+    for i in range(lo, hi):
         for c in range(12):
             v, lim = X[i, c, 0], bounds[c]
             xc[i, c] = min(max(v, -lim), lim)
@@ -505,7 +486,57 @@ def predict_closed_loop(X: _F64, P: _F64, Q: _F64, slot: _F64, vel: _F64, face: 
                 db[i, r, k] = acc * mask[i, k]
         _rhs(xc[i], b[i], term_weight, term_row, gathers, f, k1[i])
         worst = max(worst, _rate(xc[i], k1[i], dt, rate))
+    return worst
+
+
+@_jit
+def _ml(minv: _F64, allocation: _F64) -> _F64:
+    """M^-1 L: d (input rates) / d thrust."""
+    m = allocation.shape[1]
+    ML = np.zeros((6, m))
+    for r in range(6):
+        for j in range(m):
+            for q in range(6):
+                ML[r, j] += minv[r, q] * allocation[q, j]
+    return ML
+
+
+@_jit
+def predict_closed_loop(X: _F64, P: _F64, Q: _F64, slot: _F64, vel: _F64, face: _F64,
+                        lead: _F64, dt: float, rk4: bool, bounds: _F64,
+                        factor_state: NDArray[np.int64], split: _F64, ff_map: _F64,
+                        drag: _F64, allocation: _F64, minv: _F64, term_weight: _F64,
+                        term_row: NDArray[np.int64], gathers: NDArray[np.int64], rate: _F64,
+                        limits: _F64) -> None:
+    """One estimator step of M closed-loop filters, in place: X (M, 12, 1), P (M, 12, 12).
+
+    Each filter's subject is steered to the set-point its observer planned (``slot``, ``vel``,
+    ``face`` (M, 3) carried ``lead`` (M,) s), ``x = f(x)`` and ``P = F P F' + Q`` with the Jacobian
+    ``F`` of ``f`` in closed form. The step count is automatic, the largest over all filters.
+    """
+    M = X.shape[0]
+    ref, xc, mask = np.zeros((M, 12)), np.empty((M, 12)), np.empty((M, 12))
+    b, db, k1 = np.empty((M, 6)), np.empty((M, 6, 12)), np.empty((M, 12))
+    psi = np.empty(M)
+    for i in range(M):
+        psi[i] = X[i, 5, 0]
+    moving_setpoints(ref, slot, vel, face, lead, psi)
+    worst = _prepare(0, M, X, ref, dt, bounds, split, ff_map, drag, allocation, minv,
+                     _ml(minv, allocation), term_weight, term_row, gathers, rate, limits, xc,
+                     mask, b, db, k1)
     substeps = _steps(worst, dt, MAX_STABLE_LAMBDA_H if rk4 else MAX_EULER_LAMBDA_H)
+    _propagate(0, M, X, P, Q, substeps, dt, rk4, factor_state, term_weight, term_row, gathers,
+               xc, mask, b, db)
+
+
+@_jit
+def _propagate(lo: int, hi: int, X: _F64, P: _F64, Q: _F64, substeps: int, dt: float,
+               rk4: bool, factor_state: NDArray[np.int64], term_weight: _F64,
+               term_row: NDArray[np.int64], gathers: NDArray[np.int64], xc: _F64,
+               mask: _F64, b: _F64, db: _F64) -> None:
+    """Filters lo..hi-1 over the step (``substeps`` steps): ``x = f(x)`` and the flow's
+    Jacobian ``F`` alongside, then ``P = F P F' + Q``, in place."""
+    f, df = np.empty(20), np.empty(20)
     h = dt / substeps
     half, sixth = 0.5 * h, h / 6.0
     J = np.empty((12, 12))
@@ -517,7 +548,7 @@ def predict_closed_loop(X: _F64, P: _F64, Q: _F64, slot: _F64, vel: _F64, face: 
     FP = np.empty((12, 12))
     DT = np.empty((12, 12))
     row = np.empty(12)
-    for i in range(M):
+    for i in range(lo, hi):
         for r in range(12):
             xk[r] = xc[i, r]
             for c in range(12):
