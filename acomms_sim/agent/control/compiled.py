@@ -465,7 +465,7 @@ def _prepare(lo: int, hi: int, X: _F64, ref: _F64, dt: float, bounds: _F64, spli
     z, parts, thrust, tau = np.empty(15), np.empty(2 * m), np.empty(m), np.empty(6)
     dz, dparts = np.empty((15, 12)), np.empty((2 * m, 12))
     dthrust = np.empty((m, 12))
-    f, ff = np.empty(20), np.empty(m)
+    f, ff, row = np.empty(20), np.empty(m), np.empty(12)
     worst = 0.0
     for i in range(lo, hi):
         for c in range(12):
@@ -477,13 +477,17 @@ def _prepare(lo: int, hi: int, X: _F64, ref: _F64, dt: float, bounds: _F64, spli
         _thrust_jacobian(xc[i], ref[i], ff, split, limits, z, parts, thrust, dz, dparts,
                          dthrust)
         _input_rates(thrust, allocation, minv, tau, b[i])
+        # d b / d x = M^-1 L d thrust / d x, then the projection: each element summed over
+        # j in ascending order, the loop over k innermost (the same bits as the plain loop)
         for r in range(6):
             for k in range(12):
-                acc = 0.0
-                for j in range(m):
-                    # d b / d x = M^-1 L d thrust / d x (the projection applied below)
-                    acc += ML[r, j] * dthrust[j, k]
-                db[i, r, k] = acc * mask[i, k]
+                row[k] = 0.0
+            for j in range(m):
+                mlj = ML[r, j]
+                for k in range(12):
+                    row[k] += mlj * dthrust[j, k]
+            for k in range(12):
+                db[i, r, k] = row[k] * mask[i, k]
         _rhs(xc[i], b[i], term_weight, term_row, gathers, f, k1[i])
         worst = max(worst, _rate(xc[i], k1[i], dt, rate))
     return worst
@@ -526,14 +530,14 @@ def predict_closed_loop(X: _F64, P: _F64, Q: _F64, slot: _F64, vel: _F64, face: 
                      mask, b, db, k1)
     substeps = _steps(worst, dt, MAX_STABLE_LAMBDA_H if rk4 else MAX_EULER_LAMBDA_H)
     _propagate(0, M, X, P, Q, substeps, dt, rk4, factor_state, term_weight, term_row, gathers,
-               xc, mask, b, db)
+               xc, mask, b, db, k1)
 
 
 @_jit
 def _propagate(lo: int, hi: int, X: _F64, P: _F64, Q: _F64, substeps: int, dt: float,
                rk4: bool, factor_state: NDArray[np.int64], term_weight: _F64,
                term_row: NDArray[np.int64], gathers: NDArray[np.int64], xc: _F64,
-               mask: _F64, b: _F64, db: _F64) -> None:
+               mask: _F64, b: _F64, db: _F64, k1: _F64) -> None:
     """Filters lo..hi-1 over the step (``substeps`` steps): ``x = f(x)`` and the flow's
     Jacobian ``F`` alongside, then ``P = F P F' + Q``, in place."""
     f, df = np.empty(20), np.empty(20)
@@ -553,7 +557,7 @@ def _propagate(lo: int, hi: int, X: _F64, P: _F64, Q: _F64, substeps: int, dt: f
             xk[r] = xc[i, r]
             for c in range(12):
                 D[r, c] = mask[i, c] if r == c else 0.0
-        for _ in range(substeps):
+        for step in range(substeps):
             nst = 4 if rk4 else 1
             for s in range(nst):
                 if s == 0:
@@ -567,7 +571,11 @@ def _propagate(lo: int, hi: int, X: _F64, P: _F64, Q: _F64, substeps: int, dt: f
                         xs[c] = xk[c] + w * kv[s - 1, c]
                         for k in range(12):
                             Ds[c, k] = D[c, k] + w * dk[s - 1, c, k]
-                _rhs(xs, b[i], term_weight, term_row, gathers, f, kv[s])
+                if step == 0 and s == 0:  # the slope at the start: _prepare's k1
+                    for c in range(12):
+                        kv[0, c] = k1[i, c]
+                else:
+                    _rhs(xs, b[i], term_weight, term_row, gathers, f, kv[s])
                 _rhs_jacobian(xs, term_weight, term_row, gathers, factor_state, f, df, J)
                 # dk = J Ds (+ [0; db]): each element summed over q in ascending order as
                 # the plain triple loop, but with the loop over k innermost (independent
