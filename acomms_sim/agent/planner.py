@@ -62,6 +62,7 @@ class Planner:
         self.vel = np.zeros((n, 3))
         self.face = np.array(face0, dtype=np.float64)
         self.yaw = np.full(n, np.nan)  # a fixed yaw (NaN: face ``face``)
+        self._fixed_yaw = False  # whether any vehicle holds one
         self.t0 = np.zeros((n, 1))  # when each set-point was commanded
         self.ff_thrust = np.zeros((n, params.allocation.shape[1]))
 
@@ -78,13 +79,14 @@ class Planner:
             self.face[i] = position
             self.yaw[i] = np.nan if yaw is None else yaw
         self.t0[i, 0] = t0
+        self._fixed_yaw = bool((~np.isnan(self.yaw)).any())
 
     def update(self, t: float, psi: NDArray[np.float64]) -> None:
         """The references at ``t`` (yaw ``psi`` (n,) of the vehicles now, for the body-axes
         feed-forward), and the thrust that holds their velocities against drag."""
         # moving_setpoint's arithmetic compiled, bit for bit (tests/agent/test_compiled.py)
         moving_setpoints(self.ref, self.slot, self.vel, self.face, t - self.t0[:, 0], psi)
-        fixed = ~np.isnan(self.yaw)
-        if fixed.any():
+        if self._fixed_yaw:
+            fixed = ~np.isnan(self.yaw)
             self.ref[fixed, 5] = self.yaw[fixed]
         self.ff_thrust = feedforward_thrust(self.ref, self.params, self.force_map)

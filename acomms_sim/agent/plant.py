@@ -13,6 +13,7 @@ from (``planner.py``), the navigation error (``navigation.py``), the models them
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -45,12 +46,18 @@ class Plant:
         self.direct = np.zeros(n, dtype=bool)
         """Vehicles whose thrust a behaviour commands directly (the autopilot is bypassed)."""
         self.direct_thrust = np.zeros((n, params.allocation.shape[1]))
+        self._kernel: tuple[Any, tuple[Any, ...], NDArray[np.float64]] | None = None
         if params.deadband_compensation and (gains.params is params or gains.params == params):
             # load the compiled kernels now (from numba's cache; on a machine's first run,
             # compile them), while the world is built, not inside the timed run
-            from acomms_sim.agent.control.compiled import law_constants, warm_up
+            from acomms_sim.agent.control import compiled
 
-            warm_up(law_constants(gains, params))
+            law = compiled.law_constants(gains, params)
+            compiled.warm_up(law)
+            # what autopilot_step passes the kernel, bound once (the thrust it also returns
+            # is not kept: one buffer)
+            self._kernel = (compiled.advance_plant, compiled.kernel_args(law),
+                            np.empty((n, params.allocation.shape[1])))
 
     def position(self, i: int) -> tuple[float, float, float]:
         """Vehicle ``i``'s true position (m)."""
@@ -77,6 +84,16 @@ class Plant:
         navigated state (``x`` with ``nav_err`` (n, 3) on the positions) and tracks ``ref``
         (n, 12) with the feed-forward ``ff_thrust`` (n, 8)."""
         p = self.params
+        if self._kernel is not None and not self.direct.any():
+            # autopilot_step's compiled call (the same arguments, so the same bits), without
+            # its checks: the fleet's arrays are the kernel's types
+            kernel, args, thrust = self._kernel
+            x_next = np.empty_like(self.x)
+            kernel(self.x, ref, ff_thrust, True, nav_err, True, float(dt),
+                   0 if self.substeps is None else int(self.substeps), True, x_next, thrust,
+                   *args)
+            self.x = x_next
+            return
         if not self.direct.any():
             # the autopilot (LQR plus the drag feed-forward of the moving set-point) acts on
             # the navigated state; the plant integrates the thrust it delivers (one compiled

@@ -44,8 +44,8 @@ from acomms_sim.agent.dynamics.integrators import MAX_EULER_LAMBDA_H, MAX_STABLE
 from acomms_sim.agent.dynamics.params import VehicleParams
 from acomms_sim.agent.dynamics.rigid_body import polynomial_form
 
-__all__ = ["LawConstants", "advance_plant", "closed_loop_predict", "law_constants",
-           "moving_setpoints", "plant_step", "predict_closed_loop", "warm_up"]
+__all__ = ["LawConstants", "advance_plant", "closed_loop_predict", "kernel_args",
+           "law_constants", "moving_setpoints", "plant_step", "predict_closed_loop", "warm_up"]
 
 _F64 = NDArray[np.float64]
 
@@ -137,6 +137,11 @@ def law_constants(gains: LQRGains, params: VehicleParams | None = None) -> LawCo
 def _own(a: Any, dtype: Any = np.float64) -> Any:
     """A writable C-contiguous copy (numba's signatures tell read-only arrays apart)."""
     return np.array(a, dtype=dtype, order="C", copy=True)
+
+
+def kernel_args(c: LawConstants) -> tuple[Any, ...]:
+    """The law's arrays, in the order the kernels take them after their own arguments."""
+    return _args(c)
 
 
 def _args(c: LawConstants) -> tuple[Any, ...]:
