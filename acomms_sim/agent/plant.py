@@ -46,6 +46,7 @@ class Plant:
         self.direct = np.zeros(n, dtype=bool)
         """Vehicles whose thrust a behaviour commands directly (the autopilot is bypassed)."""
         self.direct_thrust = np.zeros((n, params.allocation.shape[1]))
+        self._any_direct = False
         self._kernel: tuple[Any, tuple[Any, ...], NDArray[np.float64]] | None = None
         if params.deadband_compensation and (gains.params is params or gains.params == params):
             # load the compiled kernels now (from numba's cache; on a machine's first run,
@@ -73,10 +74,12 @@ class Plant:
         """Thrust vehicle ``i`` directly (N per thruster) until ``release(i)``."""
         self.direct_thrust[i] = thrust_N
         self.direct[i] = True
+        self._any_direct = True
 
     def release(self, i: int) -> None:
         """Give vehicle ``i`` back to its autopilot."""
         self.direct[i] = False
+        self._any_direct = bool(self.direct.any())
 
     def step(self, nav_err: NDArray[np.float64], ref: NDArray[np.float64],
              ff_thrust: NDArray[np.float64], dt: float) -> None:
@@ -84,7 +87,7 @@ class Plant:
         navigated state (``x`` with ``nav_err`` (n, 3) on the positions) and tracks ``ref``
         (n, 12) with the feed-forward ``ff_thrust`` (n, 8)."""
         p = self.params
-        if self._kernel is not None and not self.direct.any():
+        if self._kernel is not None and not self._any_direct:
             # autopilot_step's compiled call (the same arguments, so the same bits), without
             # its checks: the fleet's arrays are the kernel's types
             kernel, args, thrust = self._kernel

@@ -54,6 +54,9 @@ from acomms_sim.agent.formation.base import Assignment
 from acomms_sim.agent.planner import moving_setpoint
 from acomms_sim.agent.tracking import TargetTracker
 
+_COV6_ROWS, _COV6_COLS = np.array([0, 1, 2, 0, 0, 1]), np.array([0, 1, 2, 1, 2, 2])
+"""The upper triangle of a position covariance: xx, yy, zz, xy, xz, yz."""
+
 
 @dataclass(frozen=True)
 class PaperSettings:
@@ -128,6 +131,8 @@ class PaperAgent(Behaviour):
         self.plan_vel = np.zeros((m, 3))
         self.plan_face = np.repeat(mission.target_start[None], m, axis=0)
         self.plan_t = 0.0
+        self.plan_t_rows = np.zeros(m)
+        """``plan_t`` once per filter (the batched prediction's view, see ``bind_plans``)."""
         self.control_dt = mission.control_period_s
         self.tracker = TargetTracker(mission.target_start,
                                      s.pinger_noise_m**2 + s.nav_error_m**2,
@@ -180,11 +185,22 @@ class PaperAgent(Behaviour):
         self.assignment = result
         points = result.points(tpos, s.radius)
         ctx.command_setpoint(points[self.me], tvel, face=tpos)
-        self.plan_slot = points[self.rows]
+        # in place: the batched prediction holds views of these (``bind_plans``)
+        self.plan_slot[:] = points[self.rows]
         self.plan_vel[:] = tvel
         self.plan_face[:] = tpos
         self.plan_t = t
+        self.plan_t_rows[:] = t
         ctx.record_plan(result)
+
+    def bind_plans(self, slot: NDArray[np.float64], vel: NDArray[np.float64],
+                   face: NDArray[np.float64], t_rows: NDArray[np.float64]) -> None:
+        """Keep what this agent plans for the others in these arrays (views into the batched
+        prediction's, which then reads them without copying): their current values are
+        copied over."""
+        slot[...], vel[...], face[...], t_rows[...] = (self.plan_slot, self.plan_vel,
+                                                       self.plan_face, self.plan_t_rows)
+        self.plan_slot, self.plan_vel, self.plan_face, self.plan_t_rows = slot, vel, face, t_rows
 
     def estimates(self, t: float) -> tuple[list[str], NDArray[np.float64],
                                            NDArray[np.float64]]:
@@ -193,7 +209,7 @@ class PaperAgent(Behaviour):
         # estimates and the upper triangle of their position covariance
         P = bank.P
         return (bank.subjects, bank.X[:, :3, 0].copy(),
-                P[:, [0, 1, 2, 0, 0, 1], [0, 1, 2, 1, 2, 2]])
+                P[:, _COV6_ROWS, _COV6_COLS])
 
     @classmethod
     def batch_service(cls, agents: list[Behaviour]) -> ClosedLoopPredictor | None:
@@ -242,6 +258,9 @@ class ClosedLoopPredictor:
             start += m
         self.lead = np.zeros(total)
         self.slot, self.vel, self.face = (np.zeros((total, 3)) for _ in range(3))
+        self.plan_t = np.zeros(total)
+        for a, rows in zip(agents, self.rows, strict=True):
+            a.bind_plans(self.slot[rows], self.vel[rows], self.face[rows], self.plan_t[rows])
         self.Q = agents[0].bank.Q12
         if self.law is not None:
             warm_up(self.law)
@@ -254,11 +273,8 @@ class ClosedLoopPredictor:
         """Every filter of every agent from ``t - predict_step_s`` to ``t``."""
         s = self.s
         if self.law is not None:
-            for a, rows in zip(self.agents, self.rows, strict=True):
-                self.lead[rows] = t - s.estimation_dt - a.plan_t
-                self.slot[rows] = a.plan_slot
-                self.vel[rows] = a.plan_vel
-                self.face[rows] = a.plan_face
+            # the agents' plans are views of slot, vel, face and plan_t (bind_plans)
+            np.subtract(t - s.estimation_dt, self.plan_t, out=self.lead)
             closed_loop_predict(self.X, self.P, self.Q, self.slot, self.vel, self.face,
                                 self.lead, s.estimation_dt, self.law, STATE_BOUNDS,
                                 rk4=s.predict_method == "rk4")
