@@ -170,8 +170,11 @@ def summary_cmd(
 
 LIST_COLUMNS = ("t", "ev", "pkt", "src", "dst", "msg", "bytes", "t_start", "dist_m", "outcome",
                 "cause", "snr_db")
+RANGE_COLUMN = "range_m"
+"""Shown after LIST_COLUMNS when a record in the table has a measured range (clocks, two-way
+ranging); not in ``--follow``'s fixed columns."""
 _WIDTHS = {"t": 11, "ev": 4, "pkt": 7, "src": 8, "dst": 8, "msg": 9, "bytes": 5, "t_start": 11,
-           "dist_m": 8, "outcome": 9, "cause": 11, "snr_db": 6}
+           "dist_m": 8, "outcome": 9, "cause": 11, "snr_db": 6, RANGE_COLUMN: 8}
 _STYLES = {"delivered": "green", "lost": "red", "drop": "yellow"}
 
 
@@ -184,6 +187,8 @@ def _cell(name: str, value: Any) -> str:
         return f"{float(value):.4f}"
     if name in ("dist_m", "snr_db"):
         return f"{float(value):.1f}"
+    if name == RANGE_COLUMN:
+        return f"{float(value):.2f}"
     if name in ("pkt", "bytes"):
         return str(int(value))
     return str(value)
@@ -197,7 +202,7 @@ def _rows(frame: Any, msg_of: dict[int, str]) -> Iterator[tuple[list[str], str |
             rec["msg"] = msg_of.get(int(rec["pkt"]))
         style = _STYLES.get(str(rec.get("outcome"))) if rec.get("ev") == "rx" else \
             _STYLES.get(str(rec.get("ev")))
-        yield [_cell(c, rec.get(c)) for c in LIST_COLUMNS], style
+        yield [_cell(c, rec.get(c)) for c in (*LIST_COLUMNS, RANGE_COLUMN)], style
 
 
 def _check_choice(option: str, values: Sequence[str] | None, allowed: Sequence[str],
@@ -297,7 +302,7 @@ def list_cmd(
             elif follow:
                 for cells, style in _rows(part, msg_of):
                     con.print("  ".join(c.rjust(_WIDTHS[n])
-                                        for c, n in zip(cells, LIST_COLUMNS, strict=True)),
+                                        for c, n in zip(cells, LIST_COLUMNS, strict=False)),
                               style=style)
             else:
                 table_rows.extend(_rows(part, msg_of))
@@ -309,12 +314,15 @@ def list_cmd(
             from rich.table import Table
 
             table = Table(show_edge=False, pad_edge=False)
-            for c in LIST_COLUMNS:
+            ranges = any(cells[-1] for cells, _ in table_rows)
+            columns = (*LIST_COLUMNS, RANGE_COLUMN) if ranges else LIST_COLUMNS
+            for c in columns:
                 table.add_column(c, justify="left" if c in ("ev", "src", "dst", "msg", "outcome",
                                                             "cause") else "right")
             for cells, style in table_rows:
-                table.add_row(*cells, style=style)
+                table.add_row(*cells[:len(columns)], style=style)
             con.print(table)
+            out.flush()  # the table before the note on stderr, in a terminal showing both
             note = f"{matched} matching record{'s' if matched != 1 else ''}"
             if matched > shown:
                 note += f", first {shown} shown (--limit to change, --format jsonl for all)"

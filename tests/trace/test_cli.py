@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 
+import acomms_sim
 import acomms_sim.trace as trace
 
 
@@ -191,3 +192,20 @@ def test_follow_waits_for_the_trace(cli, small_trace: Path, tmp_path: Path) -> N
     thread.join()
     assert res.exit_code == 0, res.output
     assert [r["pkt"] for r in _jsonl(res)] == [6, 13, 15]
+
+
+def test_list_table_shows_measured_ranges(cli, tmp_path: Path) -> None:
+    # two static modems 500 m apart (300, 400), pinging every 10 s with perfect clocks: each
+    # reply at its pinger measures the distance, 500.00 m (tests/link/test_two_way_ranging.py)
+    from tests.link.test_two_way_ranging import _pair
+
+    acomms_sim.run(_pair(duration=15.0), tmp_path / "run")
+    res = invoke(cli, "trace", "list", tmp_path / "run", "--dst", "auv1")
+    assert res.exit_code == 0, res.output
+    header = res.stdout.splitlines()[0].split()
+    assert header[-1] == "range_m"
+    rows = [ln.split() for ln in res.stdout.splitlines()[2:] if ln.strip()]
+    assert [r[-1] for r in rows] == ["500.00", "500.00"]  # the replies to pings at 1 and 11 s
+    # a trace without ranges keeps the fixed columns
+    res = invoke(cli, "trace", "list", tmp_path / "run", "--dst", "auv2")
+    assert "range_m" not in res.stdout
