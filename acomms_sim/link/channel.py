@@ -124,8 +124,8 @@ class _Layout:
     next, so they are built once per sender (and order) and shared by its bursts.
     """
 
-    __slots__ = ("bits", "causes_of", "delays", "dists", "dmax", "dmin", "dsts", "every",
-                 "fanpos", "fpos", "nodes", "nones", "pos", "strict")
+    __slots__ = ("bits", "causes_of", "delays", "desc", "dists", "dmax", "dmin", "dsts",
+                 "every", "fanpos", "fpos", "nodes", "nones", "pos", "strict")
 
     def __init__(self, n_nodes: int, order: list[int], dsts: list[str], nodes: list[int],
                  dists: list[float], delays: list[float]) -> None:
@@ -151,6 +151,12 @@ class _Layout:
                             if self.fanpos[p] > self.fanpos[p + 1])
         """Positions whose next one comes earlier in the fanout: equal times there mean the
         order is not this one."""
+        self.desc = tuple(p for p in range(len(order) - 1)
+                          if self.delays[p] > self.delays[p + 1])
+        """Positions whose next one has a shorter delay (their times were equal): unequal
+        times there mean the order is not this one. Elsewhere the delays do not decrease,
+        nor, whatever the send time and airtime, do the times (each step of the sum is
+        monotonic), so these two checks are all it takes to know the order still holds."""
         self.nones: tuple[None, ...] = (None,) * len(order)
         self.causes_of: dict[tuple[int, int], tuple[str | None, ...]] = {}
         """(collided mask, half-duplex mask) -> the causes in this order."""
@@ -688,12 +694,19 @@ class Channel:
         else:
             # every link of src static: its times in last time's order, if still in order
             ts = [t0 + d for d in lay.delays]
-            tev = [t0 + (s + airtime - t0) for s in ts]
-            if tev != sorted(tev):
-                lay, ts, tev = self._layout_now(src, t0, airtime)
-            elif lay.strict:
-                for p in lay.strict:
-                    if tev[p] == tev[p + 1]:
+            if t0 + lay.dmax + airtime <= t0 + t0 and lay.dmin >= 0.0:
+                # every t_end within twice t0: t_end - t0 is exact (Sterbenz), so is the sum
+                # t0 + (t_end - t0), which is t_end
+                tev = [s + airtime for s in ts]
+            else:
+                tev = [t0 + (s + airtime - t0) for s in ts]
+            for p in lay.strict:
+                if tev[p] == tev[p + 1]:
+                    lay, ts, tev = self._layout_now(src, t0, airtime)
+                    break
+            else:
+                for p in lay.desc:
+                    if tev[p] != tev[p + 1]:
                         lay, ts, tev = self._layout_now(src, t0, airtime)
                         break
         a = self._index[src]

@@ -189,7 +189,7 @@ class Modem:
         return best
 
     def _pop(self) -> Packet:
-        i = self._best()
+        i = self._best() if self._ranked else 0
         if i == 0:
             return self.queue.popleft()
         packet = self.queue[i]
@@ -200,10 +200,10 @@ class Modem:
         if not self.queue:  # expired while a reply was on air
             self.busy = False
             return
-        head = self.queue[self._best()]
+        head = self.queue[self._best() if self._ranked else 0]
         now = self.env.now
         at = self.mac.next_tx_time(self.node_index, now,
-                                   airtime_s(head.bytes_on_air, self.byte_rate, self.preamble_s))
+                                   head.bytes_on_air / self.byte_rate + self.preamble_s)
         if at >= self.end_s:
             return  # the run is over before the MAC would grant it: it stays queued, unsent
         self.busy = True
@@ -244,7 +244,7 @@ class Modem:
         self.env.timeout(self._on_air(packet, now)).callbacks.append(self._finish)
 
     def _on_air(self, packet: Packet, now: float) -> float:
-        duration = airtime_s(packet.bytes_on_air, self.byte_rate, self.preamble_s)
+        duration = packet.bytes_on_air / self.byte_rate + self.preamble_s  # airtime_s
         self.airtime_used_s += duration
         self.packets_sent += 1
         self._tx_end = now + duration

@@ -241,6 +241,7 @@ class CompactEncoding:
         init=False, repr=False, compare=False, default=())
     _get: Any = field(init=False, repr=False, compare=False, default=None)
     _pad: int = field(init=False, repr=False, compare=False, default=0)
+    _size: int = field(init=False, repr=False, compare=False, default=0)
 
     def __post_init__(self) -> None:
         bits = tuple(f.bits for f in self.fields)
@@ -254,6 +255,7 @@ class CompactEncoding:
                 for f, b in zip(self.fields, bits, strict=True)))
             object.__setattr__(self, "_get", operator.attrgetter(*(f.name for f in self.fields)))
         object.__setattr__(self, "_pad", -sum(bits) % 8)
+        object.__setattr__(self, "_size", (sum(bits) + 7) // 8)
 
     def size_bytes(self) -> int:
         return (sum(self._bits) + 7) // 8
@@ -263,19 +265,28 @@ class CompactEncoding:
         if get is not None and type(message) is PositionMessage:
             # pack_fields for float values within bounds (every own-position broadcast),
             # the same arithmetic inline; anything else goes through it (and its errors)
-            word = 0
             try:
                 values = get(message)
             except AttributeError:
                 values = ()
-            if len(values) == len(self._plan):
-                for v, (lo, hi, res, b) in zip(values, self._plan, strict=True):
+            plan = self._plan
+            if len(values) == 4 and len(plan) == 4:  # the own-position message's t, x, y, z
+                a, b, c, d = values
+                (la, ha, ra, _), (lb, hb, rb, bb), (lc, hc, rc, bc), (ld, hd, rd, bd) = plan
+                if (type(a) is float and type(b) is float and type(c) is float
+                        and type(d) is float and la <= a <= ha and lb <= b <= hb
+                        and lc <= c <= hc and ld <= d <= hd):
+                    word = (((round((a - la) / ra) << bb | round((b - lb) / rb)) << bc
+                             | round((c - lc) / rc)) << bd | round((d - ld) / rd))
+                    return (word << self._pad).to_bytes(self._size, "big")
+            elif len(values) == len(plan):
+                word = 0
+                for v, (lo, hi, res, bits) in zip(values, plan, strict=True):
                     if type(v) is not float or not lo <= v <= hi:
                         break
-                    word = (word << b) | round((v - lo) / res)
+                    word = (word << bits) | round((v - lo) / res)
                 else:
-                    pad = self._pad
-                    return (word << pad).to_bytes((sum(self._bits) + pad) // 8, "big")
+                    return (word << self._pad).to_bytes(self._size, "big")
         return pack_fields(self.fields, message, self._bits)
 
     def decode(self, data: bytes) -> PositionMessage:

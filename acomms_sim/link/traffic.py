@@ -104,7 +104,11 @@ class Broadcaster:
                     return
             now = self.env.now
             message = self.message_of(now)
-            payload = frame_payload(self.encoding.encode(message), self.frame_bytes,
-                                    self.frames_per_packet)
-            self.modem.send(Packet(self.ids.take(), self.node_id, PositionMessage.KIND, payload,
+            payload = self.encoding.encode(message)
+            if self.frame_bytes is not None:
+                payload = frame_payload(payload, self.frame_bytes, self.frames_per_packet)
+            ids = self.ids
+            pid = ids.next_id  # ids.take(), without the call
+            ids.next_id = pid + 1
+            self.modem.send(Packet(pid, self.node_id, PositionMessage.KIND, payload,
                                    self.header_bytes, now, message))

@@ -14,7 +14,6 @@ from __future__ import annotations
 import json
 import math
 import time
-import typing
 from collections import Counter, defaultdict
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -341,6 +340,7 @@ class CommsCounter:
         # one entry per packet on air, one lookup per reception
         self._open: dict[int, list[Any]] = {}
         self._fanout = max(len(self.nodes) - 1, 0)
+        self._tallies: dict[tuple[str | None, ...], tuple[int, tuple[tuple[str, int], ...]]] = {}
         # (dst, src) -> [time of last change of g, g, integral of g up to that time]
         self._aoi: dict[tuple[str, str], list[float]] = defaultdict(lambda: [0.0, 0.0, 0.0])
 
@@ -353,7 +353,7 @@ class CommsCounter:
     def tx(self, r: TxRecord) -> None:
         self.packets_sent += 1
         self.airtime_s += r.t_end - r.t
-        kind = self._kind(r.msg)
+        kind = self.kinds.get(r.msg) or self._kind(r.msg)
         kind.packets_sent += 1
         if r.attempt is not None and r.attempt > 1:
             kind.retransmissions += 1
@@ -419,28 +419,32 @@ class CommsCounter:
         else:
             packet[1] = left - n
         kind.receptions += n
+        # the losses by cause: the same few tuples of causes come again and again (the
+        # channel hands out one per pattern of fates), so their tallies are kept
+        key = cause if type(cause) is tuple else tuple(cause)
+        tally = self._tallies.get(key)
+        if tally is None:
+            if len(self._tallies) >= 4096:
+                self._tallies.clear()
+            counts = Counter(key)
+            tally = self._tallies[key] = (counts[None], tuple(
+                (c, k) for c, k in counts.items() if c is not None))
+        done, losses = tally
         lost = self.lost_by_cause
-        if None not in cause:  # nothing delivered (most receptions of a busy channel)
-            first = cause[0]
-            if cause.count(first) == n:
-                lost[typing.cast(str, first)] += n
-            else:
-                for c in cause:
-                    lost[typing.cast(str, c)] += 1
+        for c, k in losses:
+            lost[c] += k
+        if not done:
             return
-        done = 0
         duration = self.duration
         total = self._latency_sum
         # a broadcast's deliveries as ``kind.deliver`` would count them, one by one
         k_sum, k_max = kind.latency_sum_s, kind.latency_max_s
         for i, c in enumerate(cause):
             if c is not None:
-                lost[c] += 1
                 continue
             ti = t[i]
             d = dst[i]
             latency = ti - t_gen
-            done += 1
             if to is None:
                 k_sum += latency
                 if k_max is None or latency > k_max:

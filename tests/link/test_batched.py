@@ -11,6 +11,7 @@ from __future__ import annotations
 import pytest
 
 import acomms_sim
+from acomms_sim.link.channel import Channel
 from acomms_sim.link.hooks import TraceHooks
 from acomms_sim.runner import trace_header
 from acomms_sim.scenario.build import build_world
@@ -194,3 +195,28 @@ def test_batched_sinks_equal_sinks_one_by_one(tmp_path):
     assert (tmp_path / "b.jsonl").read_bytes() == trace
     assert counter.as_dict() == counted
     assert len(seen) == counted["receptions"]
+
+
+def test_order_of_equal_times_follows_the_fanout_as_the_send_time_grows(tmp_path,
+                                                                         monkeypatch):
+    # auv2 at 1500 m (delay 1 s) and auv3 at 1500 - 1e-10 m (6.7e-14 s sooner) from auv1:
+    # early on the last bits arrive auv3 first; once the send time's rounding step (ulp of
+    # 1000 s: 1.1e-13 s) swallows the difference they arrive together, and equal times go
+    # in fanout order, auv2 first. Batched mode must change its order when that happens.
+    agents = {"list": [
+        {"id": "auv1", "start": [0, 0, -10], "vehicle": "static", "broadcast_phase": 0.25},
+        {"id": "auv2", "start": [1500, 0, -10], "vehicle": "static", "broadcast_phase": 1e4},
+        {"id": "auv3", "start": [0, 1499.9999999999, -10], "vehicle": "static",
+         "broadcast_phase": 1e4}]}
+    s = scenario(duration=1500.0, agents=agents, comms={"header_bytes": 12})
+    layouts = []
+    real = Channel._layout_now
+    monkeypatch.setattr(Channel, "_layout_now",
+                        lambda self, *a: layouts.append(1) or real(self, *a))
+    _, rxs, trace = _run(s, tmp_path, "batched", True)
+    _, rxs0, trace0 = _run(s, tmp_path, "single", False)
+    assert len(layouts) > 1  # the order changed at least once
+    assert rxs == rxs0 and trace == trace0
+    first = [r.dst for r in rxs[:2]]
+    last = [r.dst for r in rxs[-2:]]
+    assert first == ["auv3", "auv2"] and last == ["auv2", "auv3"]
