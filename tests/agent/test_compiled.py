@@ -154,3 +154,28 @@ def test_a_runs_estimates_do_not_depend_on_which_jacobian():
     # difference now and then straddles a thruster's saturation and averages the two sides)
     assert worst_pos < 1e-4  # m
     assert worst_cov < 1e-2  # relative to the largest covariance entry of the block
+
+
+def test_the_prediction_does_not_depend_on_the_block_a_filter_is_in():
+    # 70 filters: a block of SOA_BLOCK (64) and one of 6; the same filters in reverse order
+    # put each in another block and another place in it (the step count, the largest over
+    # all, is the same): every filter's arithmetic is the same, so the results are the same
+    # bits
+    rng = np.random.default_rng(4)
+    m = 70
+    X = _states(rng, m, 5.0)[:, :, None]
+    Pm = np.repeat(np.diag(rng.uniform(0.01, 0.3, 12))[None], m, 0)
+    Q = np.eye(12) * 1e-3
+    slot, vel = rng.normal(0, 5, (m, 3)), rng.normal(0, 0.5, (m, 3))
+    face = rng.normal(0, 1, (m, 3))
+    lead = rng.uniform(0, 1, m)
+    assert C.SOA_BLOCK < m
+    for rk4 in (False, True):
+        Xa, Pa = X.copy(), Pm.copy()
+        C.closed_loop_predict(Xa, Pa, Q, slot, vel, face, lead, 0.05, LAW, STATE_BOUNDS, rk4)
+        r = slice(None, None, -1)
+        Xb, Pb = X[r].copy(), Pm[r].copy()
+        C.closed_loop_predict(Xb, Pb, Q, slot[r].copy(), vel[r].copy(), face[r].copy(),
+                              lead[r].copy(), 0.05, LAW, STATE_BOUNDS, rk4)
+        assert np.array_equal(Xa, Xb[r]) and np.array_equal(Pa, Pb[r])
+        assert not np.array_equal(Pa, Pm)  # (it did predict)

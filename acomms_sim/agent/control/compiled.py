@@ -534,106 +534,221 @@ def predict_closed_loop(X: _F64, P: _F64, Q: _F64, slot: _F64, vel: _F64, face: 
                      _ml(minv, allocation), term_weight, term_row, gathers, rate, limits, xc,
                      mask, b, db, k1)
     substeps = _steps(worst, dt, MAX_STABLE_LAMBDA_H if rk4 else MAX_EULER_LAMBDA_H)
-    _propagate(0, M, X, P, Q, substeps, dt, rk4, factor_state, term_weight, term_row, gathers,
-               xc, mask, b, db, k1)
+    cols, count = _jacobian_pattern(term_row, gathers, factor_state)
+    for lo in range(0, M, SOA_BLOCK):
+        _propagate_soa(lo, min(lo + SOA_BLOCK, M), X, P, Q, substeps, dt, rk4, factor_state,
+                       term_weight, term_row, gathers, xc, mask, b, db, k1, cols, count)
+
+
+SOA_BLOCK = 64
+"""Filters propagated together by ``_propagate_soa`` (each array of the block, filter index
+last, fits the core's cache; the loops over the block are what the compiler vectorises)."""
 
 
 @_jit
-def _propagate(lo: int, hi: int, X: _F64, P: _F64, Q: _F64, substeps: int, dt: float,
-               rk4: bool, factor_state: NDArray[np.int64], term_weight: _F64,
-               term_row: NDArray[np.int64], gathers: NDArray[np.int64], xc: _F64,
-               mask: _F64, b: _F64, db: _F64, k1: _F64) -> None:
-    """Filters lo..hi-1 over the step (``substeps`` steps): ``x = f(x)`` and the flow's
-    Jacobian ``F`` alongside, then ``P = F P F' + Q``, in place."""
-    f, df = np.empty(20), np.empty(20)
+def _jacobian_pattern(term_row: NDArray[np.int64], gathers: NDArray[np.int64],
+                      factor_state: NDArray[np.int64]) -> tuple[NDArray[np.int64],
+                                                                NDArray[np.int64]]:
+    """Where ``_rhs_jacobian`` can write: for row r, the columns ``cols[r, :count[r]]`` in
+    ascending order (every other entry of J is 0.0 for every state)."""
+    hit = np.zeros((12, 12), dtype=np.int64)
+    for t in range(term_row.shape[0]):
+        for s in range(4):
+            k = factor_state[gathers[s, t]]
+            if k >= 0:
+                hit[term_row[t], k] = 1
+    cols = np.zeros((12, 12), dtype=np.int64)
+    count = np.zeros(12, dtype=np.int64)
+    for r in range(12):
+        for q in range(12):
+            if hit[r, q]:
+                cols[r, count[r]] = q
+                count[r] += 1
+    return cols, count
+
+
+@_jit
+def _propagate_soa(lo: int, hi: int, X: _F64, P: _F64, Q: _F64, substeps: int, dt: float,
+                   rk4: bool, factor_state: NDArray[np.int64], term_weight: _F64,
+                   term_row: NDArray[np.int64], gathers: NDArray[np.int64], xc: _F64,
+                   mask: _F64, b: _F64, db: _F64, k1: _F64, cols: NDArray[np.int64],
+                   count: NDArray[np.int64]) -> None:
+    """Filters lo..hi-1 (at most ``SOA_BLOCK``) over the step (``substeps`` steps, Euler or
+    RK4): ``x = f(x)`` with the flow's Jacobian ``F`` propagated alongside (``dF = J F + [0;
+    db]`` at every stage), then ``P = F P F' + Q``, in place.
+
+    The block's filters side by side: every array with the filter index last, so that each
+    operation runs over the block in one loop (which the compiler vectorises). Each filter's
+    arithmetic is what one filter at a time would do, operation for operation and in the
+    same order (each sum over its index in ascending order; the Jacobian's products over its
+    possible non-zeros only, ``_jacobian_pattern``, the others adding exact zeros), so the
+    results do not depend on the block (tests/agent/test_compiled.py)."""
+    B = hi - lo
+    T = term_weight.shape[0]
     h = dt / substeps
     half, sixth = 0.5 * h, h / 6.0
-    J = np.empty((12, 12))
-    D = np.empty((12, 12))  # d x_now / d x_start
-    Ds = np.empty((12, 12))
-    dk = np.empty((4, 12, 12))
-    xk, xs = np.empty(12), np.empty(12)
-    kv = np.empty((4, 12))
-    FP = np.empty((12, 12))
-    DT = np.empty((12, 12))
-    row = np.empty(12)
-    for i in range(lo, hi):
+    xk, xs = np.empty((12, B)), np.empty((12, B))
+    kv = np.empty((4, 12, B))
+    D, Ds = np.empty((12, 12, B)), np.empty((12, 12, B))
+    dk = np.empty((4, 12, 12, B))
+    J = np.empty((12, 12, B))
+    f, df = np.empty((20, B)), np.empty((20, B))
+    bs, dbs = np.empty((6, B)), np.empty((6, 12, B))
+    prod = np.empty(B)
+    for i in range(B):
         for r in range(12):
-            xk[r] = xc[i, r]
-            for c in range(12):
-                D[r, c] = mask[i, c] if r == c else 0.0
-        for step in range(substeps):
-            nst = 4 if rk4 else 1
-            for s in range(nst):
-                if s == 0:
-                    for c in range(12):
-                        xs[c] = xk[c]
-                        for k in range(12):
-                            Ds[c, k] = D[c, k]
-                else:
-                    w = h if s == 3 else half
-                    for c in range(12):
-                        xs[c] = xk[c] + w * kv[s - 1, c]
-                        for k in range(12):
-                            Ds[c, k] = D[c, k] + w * dk[s - 1, c, k]
-                if step == 0 and s == 0:  # the slope at the start: _prepare's k1
-                    for c in range(12):
-                        kv[0, c] = k1[i, c]
-                else:
-                    _rhs(xs, b[i], term_weight, term_row, gathers, f, kv[s])
-                _rhs_jacobian(xs, term_weight, term_row, gathers, factor_state, f, df, J)
-                # dk = J Ds (+ [0; db]): each element summed over q in ascending order as
-                # the plain triple loop, but with the loop over k innermost (independent
-                # sums: the compiler keeps them in vector registers) and J's zeros skipped
-                # (a sum from +0.0 never turns -0.0, and x + 0.0 is x): the same bits
-                for r in range(12):
-                    for k in range(12):
-                        row[k] = 0.0
-                    for q in range(12):
-                        jr = J[r, q]
-                        if jr != 0.0:
-                            for k in range(12):
-                                row[k] += jr * Ds[q, k]
-                    if r >= 6:
-                        for k in range(12):
-                            row[k] += db[i, r - 6, k]
-                    for k in range(12):
-                        dk[s, r, k] = row[k]
-            if rk4:
-                for c in range(12):
-                    xk[c] = xk[c] + (((kv[1, c] + kv[2, c]) * 2.0 + kv[0, c]) + kv[3, c]) * sixth
-                    for k in range(12):
-                        D[c, k] = D[c, k] + (((dk[1, c, k] + dk[2, c, k]) * 2.0 + dk[0, c, k])
-                                             + dk[3, c, k]) * sixth
-            else:
-                for c in range(12):
-                    xk[c] = xk[c] + h * kv[0, c]
-                    for k in range(12):
-                        D[c, k] = D[c, k] + h * dk[0, c, k]
+            xk[r, i] = xc[lo + i, r]
+        for r in range(6):
+            bs[r, i] = b[lo + i, r]
+            for k in range(12):
+                dbs[r, k, i] = db[lo + i, r, k]
+    for r in range(12):
         for c in range(12):
-            X[i, c, 0] = xk[c]
-        # P = F P F' + Q, each element summed over q in ascending order as the plain
-        # triple loops, the loop over columns innermost (see dk above): the same bits
-        for r in range(12):
-            for c in range(12):
-                row[c] = 0.0
-            for q in range(12):
-                d = D[r, q]
+            for i in range(B):
+                D[r, c, i] = mask[lo + i, c] if r == c else 0.0
+    nst = 4 if rk4 else 1
+    for step in range(substeps):
+        for s in range(nst):
+            if s == 0:
                 for c in range(12):
-                    row[c] += d * P[i, q, c]
-            for c in range(12):
-                FP[r, c] = row[c]
-            for c in range(12):
-                DT[r, c] = D[c, r]
-        for r in range(12):
-            for c in range(12):
-                row[c] = 0.0
-            for q in range(12):
-                fq = FP[r, q]
+                    for i in range(B):
+                        xs[c, i] = xk[c, i]
+                    for k in range(12):
+                        for i in range(B):
+                            Ds[c, k, i] = D[c, k, i]
+            else:
+                w = h if s == 3 else half
                 for c in range(12):
-                    row[c] += fq * DT[q, c]
+                    for i in range(B):
+                        xs[c, i] = xk[c, i] + w * kv[s - 1, c, i]
+                    for k in range(12):
+                        for i in range(B):
+                            Ds[c, k, i] = D[c, k, i] + w * dk[s - 1, c, k, i]
+            # the factors (_factors) of every filter's stage state
+            for j in range(3):
+                for i in range(B):
+                    f[j, i] = math.cos(xs[3 + j, i])
+                    f[3 + j, i] = math.sin(xs[3 + j, i])
+            for i in range(B):
+                f[6, i] = 1.0 / f[1, i]
+            for j in range(6):
+                for i in range(B):
+                    f[7 + j, i] = xs[6 + j, i]
+                    f[13 + j, i] = abs(xs[6 + j, i])
+            for i in range(B):
+                f[19, i] = 1.0
+            if step == 0 and s == 0:  # the slope at the start: _prepare's k1
+                for c in range(12):
+                    for i in range(B):
+                        kv[0, c, i] = k1[lo + i, c]
+            else:  # _rhs
+                for c in range(12):
+                    for i in range(B):
+                        kv[s, c, i] = 0.0
+                for t in range(T):
+                    g0, g1, g2, g3 = gathers[0, t], gathers[1, t], gathers[2, t], gathers[3, t]
+                    row, wt = term_row[t], term_weight[t]
+                    for i in range(B):
+                        pr = f[g0, i] * f[g1, i]
+                        pr *= f[g2, i]
+                        pr *= f[g3, i]
+                        kv[s, row, i] += wt * pr
+                for c in range(6):
+                    for i in range(B):
+                        kv[s, 6 + c, i] += bs[c, i]
+            # _rhs_jacobian
+            for j in range(3):
+                for i in range(B):
+                    df[j, i] = -f[3 + j, i]
+                    df[3 + j, i] = f[j, i]
+            for i in range(B):
+                df[6, i] = f[4, i] * f[6, i] * f[6, i]
+            for j in range(6):
+                for i in range(B):
+                    df[7 + j, i] = 1.0
+                    v = xs[6 + j, i]
+                    df[13 + j, i] = 1.0 if v > 0.0 else (-1.0 if v < 0.0 else 0.0)
+            for i in range(B):
+                df[19, i] = 0.0
+            for r in range(12):
+                for c in range(12):
+                    for i in range(B):
+                        J[r, c, i] = 0.0
+            for t in range(T):
+                row, wt = term_row[t], term_weight[t]
+                for sg in range(4):
+                    g = gathers[sg, t]
+                    k = factor_state[g]
+                    if k < 0:
+                        continue
+                    for i in range(B):
+                        prod[i] = wt * df[g, i]
+                    for s2 in range(4):
+                        if s2 != sg:
+                            g2 = gathers[s2, t]
+                            for i in range(B):
+                                prod[i] *= f[g2, i]
+                    for i in range(B):
+                        J[row, k, i] += prod[i]
+            # dk = J Ds (+ [0; db])
+            for r in range(12):
+                for k in range(12):
+                    for i in range(B):
+                        dk[s, r, k, i] = 0.0
+                for e in range(count[r]):
+                    q = cols[r, e]
+                    for k in range(12):
+                        for i in range(B):
+                            dk[s, r, k, i] += J[r, q, i] * Ds[q, k, i]
+                if r >= 6:
+                    for k in range(12):
+                        for i in range(B):
+                            dk[s, r, k, i] += dbs[r - 6, k, i]
+        if rk4:
             for c in range(12):
-                P[i, r, c] = row[c] + Q[r, c]
+                for i in range(B):
+                    xk[c, i] = xk[c, i] + (((kv[1, c, i] + kv[2, c, i]) * 2.0 + kv[0, c, i])
+                                           + kv[3, c, i]) * sixth
+                for k in range(12):
+                    for i in range(B):
+                        D[c, k, i] = D[c, k, i] + (((dk[1, c, k, i] + dk[2, c, k, i]) * 2.0
+                                                    + dk[0, c, k, i]) + dk[3, c, k, i]) * sixth
+        else:
+            for c in range(12):
+                for i in range(B):
+                    xk[c, i] = xk[c, i] + h * kv[0, c, i]
+                for k in range(12):
+                    for i in range(B):
+                        D[c, k, i] = D[c, k, i] + h * dk[0, c, k, i]
+    for c in range(12):
+        for i in range(B):
+            X[lo + i, c, 0] = xk[c, i]
+    # P = F P F' + Q: FP = D P (over q in ascending order), then FP D' (the same)
+    Ps, FP = np.empty((12, 12, B)), np.empty((12, 12, B))
+    acc = np.empty(B)
+    for q in range(12):
+        for c in range(12):
+            for i in range(B):
+                Ps[q, c, i] = P[lo + i, q, c]
+    for r in range(12):
+        for c in range(12):
+            for i in range(B):
+                acc[i] = 0.0
+            for q in range(12):
+                for i in range(B):
+                    acc[i] += D[r, q, i] * Ps[q, c, i]
+            for i in range(B):
+                FP[r, c, i] = acc[i]
+    for r in range(12):
+        for c in range(12):
+            for i in range(B):
+                acc[i] = 0.0
+            for q in range(12):
+                for i in range(B):
+                    acc[i] += FP[r, q, i] * D[c, q, i]
+            for i in range(B):
+                P[lo + i, r, c] = acc[i] + Q[r, c]
+
 
 
 def plant_step(x: _F64, ref: _F64, c: LawConstants, dt: float, substeps: int | None,
