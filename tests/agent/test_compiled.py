@@ -179,3 +179,31 @@ def test_the_prediction_does_not_depend_on_the_block_a_filter_is_in():
                               lead[r].copy(), 0.05, LAW, STATE_BOUNDS, rk4)
         assert np.array_equal(Xa, Xb[r]) and np.array_equal(Pa, Pb[r])
         assert not np.array_equal(Pa, Pm)  # (it did predict)
+
+
+def test_one_filter_at_a_time_and_side_by_side_are_the_same_bits():
+    # the propagation of 40 prepared filters: one block side by side, two blocks of 20, and
+    # blocks of 8 (fewer than SOA_MIN: one filter at a time)
+    rng = np.random.default_rng(5)
+    m = 40
+    X = _states(rng, m, 5.0)[:, :, None]
+    Pm = np.repeat(np.diag(rng.uniform(0.01, 0.3, 12))[None], m, 0)
+    Q = np.eye(12) * 1e-3
+    ref = np.zeros((m, 12))
+    C.moving_setpoints(ref, rng.normal(0, 5, (m, 3)), rng.normal(0, 0.5, (m, 3)),
+                       rng.normal(0, 1, (m, 3)), rng.uniform(0, 1, m), X[:, 5, 0].copy())
+    split, ff_map, drag, allocation, minv, tw, tr, ga, rate, limits = C.kernel_args(LAW)
+    xc, mask, k1 = np.empty((m, 12)), np.empty((m, 12)), np.empty((m, 12))
+    b, db = np.empty((m, 6)), np.empty((m, 6, 12))
+    C._prepare(0, m, X, ref, 0.05, STATE_BOUNDS, split, ff_map, drag, allocation, minv,
+               C._ml(minv, allocation), tw, tr, ga, rate, limits, xc, mask, b, db, k1)
+    assert 8 < C.SOA_MIN <= 20
+    for rk4, substeps in ((False, 1), (False, 3), (True, 2)):
+        out = []
+        for block in (40, 20, 8):
+            Xo, Po = X.copy(), Pm.copy()
+            C._propagate_blocks(Xo, Po, Q, substeps, 0.05, rk4, C._FACTOR_STATE, tw, tr, ga,
+                                xc, mask, b, db, k1, block)
+            out.append((Xo, Po))
+        for Xo, Po in out[1:]:
+            assert np.array_equal(Xo, out[0][0]) and np.array_equal(Po, out[0][1])

@@ -534,15 +534,139 @@ def predict_closed_loop(X: _F64, P: _F64, Q: _F64, slot: _F64, vel: _F64, face: 
                      _ml(minv, allocation), term_weight, term_row, gathers, rate, limits, xc,
                      mask, b, db, k1)
     substeps = _steps(worst, dt, MAX_STABLE_LAMBDA_H if rk4 else MAX_EULER_LAMBDA_H)
+    _propagate_blocks(X, P, Q, substeps, dt, rk4, factor_state, term_weight, term_row,
+                      gathers, xc, mask, b, db, k1, SOA_BLOCK)
+
+
+@_jit
+def _propagate_blocks(X: _F64, P: _F64, Q: _F64, substeps: int, dt: float, rk4: bool,
+                      factor_state: NDArray[np.int64], term_weight: _F64,
+                      term_row: NDArray[np.int64], gathers: NDArray[np.int64], xc: _F64,
+                      mask: _F64, b: _F64, db: _F64, k1: _F64, block: int) -> None:
+    """Every filter over the step: in blocks of ``block`` side by side (``_propagate_soa``),
+    a block of fewer than ``SOA_MIN`` one filter at a time (``_propagate``)."""
+    M = X.shape[0]
+    if M < SOA_MIN:
+        _propagate(0, M, X, P, Q, substeps, dt, rk4, factor_state, term_weight, term_row,
+                   gathers, xc, mask, b, db, k1)
+        return
     cols, count = _jacobian_pattern(term_row, gathers, factor_state)
-    for lo in range(0, M, SOA_BLOCK):
-        _propagate_soa(lo, min(lo + SOA_BLOCK, M), X, P, Q, substeps, dt, rk4, factor_state,
-                       term_weight, term_row, gathers, xc, mask, b, db, k1, cols, count)
+    work = np.empty(SOA_WORK * min(M, block))
+    for lo in range(0, M, block):
+        hi = min(lo + block, M)
+        if hi - lo < SOA_MIN:
+            _propagate(lo, hi, X, P, Q, substeps, dt, rk4, factor_state, term_weight,
+                       term_row, gathers, xc, mask, b, db, k1)
+        else:
+            _propagate_soa(lo, hi, X, P, Q, substeps, dt, rk4, factor_state, term_weight,
+                           term_row, gathers, xc, mask, b, db, k1, cols, count, work)
+
+
+@_jit
+def _propagate(lo: int, hi: int, X: _F64, P: _F64, Q: _F64, substeps: int, dt: float,
+               rk4: bool, factor_state: NDArray[np.int64], term_weight: _F64,
+               term_row: NDArray[np.int64], gathers: NDArray[np.int64], xc: _F64,
+               mask: _F64, b: _F64, db: _F64, k1: _F64) -> None:
+    """``_propagate_soa`` one filter at a time (the same arithmetic, so the same bits: for a few
+    filters, where the block's loops would be too short to pay for themselves)."""
+    f, df = np.empty(20), np.empty(20)
+    h = dt / substeps
+    half, sixth = 0.5 * h, h / 6.0
+    J = np.empty((12, 12))
+    D = np.empty((12, 12))  # d x_now / d x_start
+    Ds = np.empty((12, 12))
+    dk = np.empty((4, 12, 12))
+    xk, xs = np.empty(12), np.empty(12)
+    kv = np.empty((4, 12))
+    FP = np.empty((12, 12))
+    DT = np.empty((12, 12))
+    row = np.empty(12)
+    for i in range(lo, hi):
+        for r in range(12):
+            xk[r] = xc[i, r]
+            for c in range(12):
+                D[r, c] = mask[i, c] if r == c else 0.0
+        for step in range(substeps):
+            nst = 4 if rk4 else 1
+            for s in range(nst):
+                if s == 0:
+                    for c in range(12):
+                        xs[c] = xk[c]
+                        for k in range(12):
+                            Ds[c, k] = D[c, k]
+                else:
+                    w = h if s == 3 else half
+                    for c in range(12):
+                        xs[c] = xk[c] + w * kv[s - 1, c]
+                        for k in range(12):
+                            Ds[c, k] = D[c, k] + w * dk[s - 1, c, k]
+                if step == 0 and s == 0:  # the slope at the start: _prepare's k1
+                    for c in range(12):
+                        kv[0, c] = k1[i, c]
+                else:
+                    _rhs(xs, b[i], term_weight, term_row, gathers, f, kv[s])
+                _rhs_jacobian(xs, term_weight, term_row, gathers, factor_state, f, df, J)
+                # dk = J Ds (+ [0; db]): each element summed over q in ascending order as
+                # the plain triple loop, but with the loop over k innermost (independent
+                # sums: the compiler keeps them in vector registers) and J's zeros skipped
+                # (a sum from +0.0 never turns -0.0, and x + 0.0 is x): the same bits
+                for r in range(12):
+                    for k in range(12):
+                        row[k] = 0.0
+                    for q in range(12):
+                        jr = J[r, q]
+                        if jr != 0.0:
+                            for k in range(12):
+                                row[k] += jr * Ds[q, k]
+                    if r >= 6:
+                        for k in range(12):
+                            row[k] += db[i, r - 6, k]
+                    for k in range(12):
+                        dk[s, r, k] = row[k]
+            if rk4:
+                for c in range(12):
+                    xk[c] = xk[c] + (((kv[1, c] + kv[2, c]) * 2.0 + kv[0, c]) + kv[3, c]) * sixth
+                    for k in range(12):
+                        D[c, k] = D[c, k] + (((dk[1, c, k] + dk[2, c, k]) * 2.0 + dk[0, c, k])
+                                             + dk[3, c, k]) * sixth
+            else:
+                for c in range(12):
+                    xk[c] = xk[c] + h * kv[0, c]
+                    for k in range(12):
+                        D[c, k] = D[c, k] + h * dk[0, c, k]
+        for c in range(12):
+            X[i, c, 0] = xk[c]
+        # P = F P F' + Q, each element summed over q in ascending order as the plain
+        # triple loops, the loop over columns innermost (see dk above): the same bits
+        for r in range(12):
+            for c in range(12):
+                row[c] = 0.0
+            for q in range(12):
+                d = D[r, q]
+                for c in range(12):
+                    row[c] += d * P[i, q, c]
+            for c in range(12):
+                FP[r, c] = row[c]
+            for c in range(12):
+                DT[r, c] = D[c, r]
+        for r in range(12):
+            for c in range(12):
+                row[c] = 0.0
+            for q in range(12):
+                fq = FP[r, q]
+                for c in range(12):
+                    row[c] += fq * DT[q, c]
+            for c in range(12):
+                P[i, r, c] = row[c] + Q[r, c]
 
 
 SOA_BLOCK = 64
 """Filters propagated together by ``_propagate_soa`` (each array of the block, filter index
 last, fits the core's cache; the loops over the block are what the compiler vectorises)."""
+SOA_MIN = 16
+"""Fewer filters than this are propagated one at a time (``_propagate``)."""
+SOA_WORK = 1488
+"""Floats of ``_propagate_soa``'s work space per filter of a block."""
 
 
 @_jit
@@ -572,7 +696,7 @@ def _propagate_soa(lo: int, hi: int, X: _F64, P: _F64, Q: _F64, substeps: int, d
                    rk4: bool, factor_state: NDArray[np.int64], term_weight: _F64,
                    term_row: NDArray[np.int64], gathers: NDArray[np.int64], xc: _F64,
                    mask: _F64, b: _F64, db: _F64, k1: _F64, cols: NDArray[np.int64],
-                   count: NDArray[np.int64]) -> None:
+                   count: NDArray[np.int64], work: _F64) -> None:
     """Filters lo..hi-1 (at most ``SOA_BLOCK``) over the step (``substeps`` steps, Euler or
     RK4): ``x = f(x)`` with the flow's Jacobian ``F`` propagated alongside (``dF = J F + [0;
     db]`` at every stage), then ``P = F P F' + Q``, in place.
@@ -587,14 +711,37 @@ def _propagate_soa(lo: int, hi: int, X: _F64, P: _F64, Q: _F64, substeps: int, d
     T = term_weight.shape[0]
     h = dt / substeps
     half, sixth = 0.5 * h, h / 6.0
-    xk, xs = np.empty((12, B)), np.empty((12, B))
-    kv = np.empty((4, 12, B))
-    D, Ds = np.empty((12, 12, B)), np.empty((12, 12, B))
-    dk = np.empty((4, 12, 12, B))
-    J = np.empty((12, 12, B))
-    f, df = np.empty((20, B)), np.empty((20, B))
-    bs, dbs = np.empty((6, B)), np.empty((6, 12, B))
-    prod = np.empty(B)
+    # the block's arrays, carved out of ``work`` (one allocation per call, not per array)
+    o = 0
+    xk = work[o:o + 12 * B].reshape((12, B))
+    o += 12 * B
+    xs = work[o:o + 12 * B].reshape((12, B))
+    o += 12 * B
+    kv = work[o:o + 48 * B].reshape((4, 12, B))
+    o += 48 * B
+    D = work[o:o + 144 * B].reshape((12, 12, B))
+    o += 144 * B
+    Ds = work[o:o + 144 * B].reshape((12, 12, B))
+    o += 144 * B
+    dk = work[o:o + 576 * B].reshape((4, 12, 12, B))
+    o += 576 * B
+    J = work[o:o + 144 * B].reshape((12, 12, B))
+    o += 144 * B
+    f = work[o:o + 20 * B].reshape((20, B))
+    o += 20 * B
+    df = work[o:o + 20 * B].reshape((20, B))
+    o += 20 * B
+    bs = work[o:o + 6 * B].reshape((6, B))
+    o += 6 * B
+    dbs = work[o:o + 72 * B].reshape((6, 12, B))
+    o += 72 * B
+    prod = work[o:o + B]
+    o += B
+    Ps = work[o:o + 144 * B].reshape((12, 12, B))
+    o += 144 * B
+    FP = work[o:o + 144 * B].reshape((12, 12, B))
+    o += 144 * B
+    acc = work[o:o + B]
     for i in range(B):
         for r in range(12):
             xk[r, i] = xc[lo + i, r]
@@ -724,8 +871,6 @@ def _propagate_soa(lo: int, hi: int, X: _F64, P: _F64, Q: _F64, substeps: int, d
         for i in range(B):
             X[lo + i, c, 0] = xk[c, i]
     # P = F P F' + Q: FP = D P (over q in ascending order), then FP D' (the same)
-    Ps, FP = np.empty((12, 12, B)), np.empty((12, 12, B))
-    acc = np.empty(B)
     for q in range(12):
         for c in range(12):
             for i in range(B):
