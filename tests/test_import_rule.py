@@ -87,3 +87,16 @@ def test_the_old_record_module_is_the_link_records():
     from acomms_sim.trace import records as old
 
     assert old.RxRecord is records.RxRecord and old.CAUSES is records.CAUSES
+
+
+def test_importing_the_agent_package_does_not_load_numba():
+    # the compiled kernels (control/compiled.py, the scoring's loop) load numba when first
+    # used, not when imported: importing it takes a moment
+    import subprocess
+    import sys
+
+    code = ("import sys, acomms_sim, acomms_sim.agent, acomms_sim.agent.formation, "
+            "acomms_sim.agent.planner, acomms_sim.agent.fleet; print('numba' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.strip()
+    assert out == "False"

@@ -15,7 +15,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from acomms_sim.agent.control.autopilot import feedforward_thrust, force_to_thrust
-from acomms_sim.agent.control.compiled import moving_setpoints
 from acomms_sim.agent.dynamics.params import VehicleParams
 
 
@@ -65,6 +64,11 @@ class Planner:
         self._fixed_yaw = False  # whether any vehicle holds one
         self.t0 = np.zeros((n, 1))  # when each set-point was commanded
         self.ff_thrust = np.zeros((n, params.allocation.shape[1]))
+        # compiled (imported here: numba takes a moment to import, which importing the
+        # agent package should not pay)
+        from acomms_sim.agent.control.compiled import moving_setpoints
+
+        self._moving_setpoints = moving_setpoints
 
     def command(self, i: int, position: NDArray[np.float64], velocity: NDArray[np.float64],
                 face: NDArray[np.float64] | None, yaw: float | None, t0: float) -> None:
@@ -85,7 +89,7 @@ class Planner:
         """The references at ``t`` (yaw ``psi`` (n,) of the vehicles now, for the body-axes
         feed-forward), and the thrust that holds their velocities against drag."""
         # moving_setpoint's arithmetic compiled, bit for bit (tests/agent/test_compiled.py)
-        moving_setpoints(self.ref, self.slot, self.vel, self.face, t - self.t0[:, 0], psi)
+        self._moving_setpoints(self.ref, self.slot, self.vel, self.face, t - self.t0[:, 0], psi)
         if self._fixed_yaw:
             fixed = ~np.isnan(self.yaw)
             self.ref[fixed, 5] = self.yaw[fixed]

@@ -24,8 +24,8 @@ from __future__ import annotations
 
 import functools
 import math
+from typing import Any
 
-import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -62,7 +62,7 @@ def paper_score(positions: ArrayLike, target: ArrayLike, radius: float, *,
     own_angle = np.arctan2(rel[:, 1], rel[:, 0])
     circle_pts = c0 + radius * np.stack([np.cos(own_angle), np.sin(own_angle)], axis=1)
     chosen = np.empty(len(p), dtype=np.int64)
-    _greedy(pts, p, circle_pts, float(spacing_weight), chosen)
+    (_KERNEL[0] if _KERNEL else _kernel())(pts, p, circle_pts, float(spacing_weight), chosen)
     return Assignment(angles[chosen], tuple(int(i) for i in chosen))
 
 
@@ -75,7 +75,19 @@ def _unit_circle(candidates: int) -> tuple[NDArray[np.float64], NDArray[np.float
     return angles, unit
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
+_KERNEL: list[Any] = []
+
+
+def _kernel() -> Any:
+    """``_greedy`` compiled, on first use (numba takes a moment to import, which importing
+    the formation package should not pay)."""
+    if not _KERNEL:
+        import numba
+
+        _KERNEL.append(numba.njit(cache=True, nogil=True, error_model="numpy")(_greedy))
+    return _KERNEL[0]
+
+
 def _greedy(pts: NDArray[np.float64], p: NDArray[np.float64], slot_pts: NDArray[np.float64],
             w: float, chosen: NDArray[np.int64]) -> None:  # pragma: no cover (compiled)
     """The greedy sequence of the module docstring, compiled: robot k in agent order takes
