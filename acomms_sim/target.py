@@ -15,6 +15,7 @@ unless waypoints change it.
 
 from __future__ import annotations
 
+import bisect
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -88,7 +89,7 @@ class Piecewise:
                 pos, vel, _ = self.arcs[0].at(0.0)
                 return pos, vel
             return np.array(self.start, dtype=float), np.zeros(3)
-        i = int(np.searchsorted(self._t0s, t, side="right")) - 1
+        i = bisect.bisect_right(self._t0s, t) - 1  # (np.searchsorted(side="right"))
         arc = self.arcs[i]
         if t > arc.t0 + arc.duration:  # after the last arc: hold still
             pos, _, _ = arc.at(arc.duration)

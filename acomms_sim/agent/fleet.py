@@ -134,6 +134,7 @@ class Fleet:
         self._wakes = _WakeQueue()
         self._plans: list[Any] = []
         self._tick_t: float | None = None
+        self._subject_rows: dict[tuple[str, ...], NDArray[np.intp]] = {}
         self.contexts = [self._context(i, a) for i, a in enumerate(self.ids)]
         for b, ctx in zip(self.behaviours, self.contexts, strict=True):
             b.setup(ctx)
@@ -255,6 +256,15 @@ class Fleet:
             self.behaviours[i].on_target_fix(self.contexts[i],
                                              TargetFix(t, rel, (x[i, :3] + err[i]) + rel))
 
+    def _rows_of(self, subjects: Sequence[str]) -> NDArray[np.intp]:
+        """The agent indices of ``subjects`` (kept: a bank's subjects do not change)."""
+        key = tuple(subjects)
+        rows = self._subject_rows.get(key)
+        if rows is None:
+            rows = self._subject_rows[key] = np.array([self.index[s] for s in key],
+                                                      dtype=np.intp)
+        return rows
+
     def _record(self, t: float) -> None:
         x = self.plant.x
         self.recorder.states(t, x, self.planner.ref)
@@ -263,7 +273,7 @@ class Fleet:
             if est is not None:
                 subjects, positions, cov6 = est
                 self.recorder.estimates(t, a, subjects, positions, cov6,
-                                        x[[self.index[s] for s in subjects], :3])
+                                        x[self._rows_of(subjects), :3])
         self.recorder.emit()  # to its sink (memory, or the runner's streamed tables)
 
     def _run(self) -> Generator[simpy.events.Event, Any, None]:

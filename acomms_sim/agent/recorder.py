@@ -89,6 +89,10 @@ class MemorySink:
         self.formation_log.append((t, agreed))
 
 
+_REF_KEPT = np.array([0, 1, 2, 5])
+"""The set-point's columns a sample keeps: x, y, z and yaw."""
+
+
 class Recorder:
     """The recordings of one run's vehicles, handed to ``sink``.
 
@@ -119,7 +123,7 @@ class Recorder:
         yaw = math.atan2(tvel[1], tvel[0]) if speed > 0 else 0.0
         target = np.array([*tpos.tolist(), 0.0, 0.0, yaw, speed, 0.0, float(tvel[2]),
                            0.0, 0.0, 0.0])
-        self._pending = Sample(t, self.ids, x.copy(), ref[:, [0, 1, 2, 5]], target)
+        self._pending = Sample(t, self.ids, x.copy(), ref[:, _REF_KEPT], target)
 
     def estimates(self, t: float, observer: str, subjects: Sequence[str],
                   positions: NDArray[np.float64], cov6: NDArray[np.float64],
