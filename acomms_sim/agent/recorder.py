@@ -74,16 +74,31 @@ class MemorySink:
     docstring). Memory grows with the run."""
 
     def __init__(self) -> None:
-        self.state_rows: list[tuple[Any, ...]] = []
+        self._rows: list[tuple[Any, ...]] = []
+        self._samples: list[Sample] = []  # not yet turned into rows (``state_rows`` does)
         self.estimate_blocks: list[tuple[Any, ...]] = []
         self.formation_log: list[tuple[float, bool]] = []
 
     def sample(self, s: Sample) -> None:
+        self._samples.append(s)  # its arrays are the sample's own (copies of the fleet's)
         t = s.t
-        for a, x, ref in zip(s.ids, s.x.tolist(), s.ref.tolist(), strict=True):
-            self.state_rows.append((t, a, *x, *ref))
-        self.state_rows.append((t, "target", *s.target.tolist(), *[math.nan] * 4))
         self.estimate_blocks += [(t, *block) for block in s.estimates]
+
+    @property
+    def state_rows(self) -> list[tuple[Any, ...]]:
+        """Per sample, one row per vehicle ``(t, id, x (12), ref x y z yaw)`` and the target's
+        (its state row, see ``Sample``; a NaN set-point), in sample order.
+        Built when first read after new samples (a run that never reads them does not pay for
+        the tuples)."""
+        if self._samples:
+            nan4 = [math.nan] * 4
+            for smp in self._samples:
+                t = smp.t
+                for a, x, ref in zip(smp.ids, smp.x.tolist(), smp.ref.tolist(), strict=True):
+                    self._rows.append((t, a, *x, *ref))
+                self._rows.append((t, "target", *smp.target.tolist(), *nan4))
+            self._samples.clear()
+        return self._rows
 
     def formation(self, t: float, agreed: bool) -> None:
         self.formation_log.append((t, agreed))
