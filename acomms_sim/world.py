@@ -16,6 +16,7 @@ draws of another (SimPy's "defense of design"; ns-3's ``AssignStreams``).
 from __future__ import annotations
 
 import contextlib
+import gc
 import threading
 import time
 import zlib
@@ -246,6 +247,12 @@ class World:
             simulation (the events and their order are the same).
         """
         self.start()
+        # the objects alive now (the modules, the built world) moved out of the collector's
+        # reach for the run: its full collections then walk only what the run allocates
+        # (about 6 % of paper-fig6's time); given back at the end
+        froze = gc.get_freeze_count() == 0
+        if froze:
+            gc.freeze()
         wall0 = time.perf_counter()
         env = self.env
         interrupted = False
@@ -274,6 +281,8 @@ class World:
             interrupted = True
         finally:
             _loop.depth -= 1
+            if froze:
+                gc.unfreeze()
         if interrupted:
             if self.channel is not None:
                 self.channel.flush(env.now)
