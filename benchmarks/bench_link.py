@@ -12,8 +12,9 @@ the virtualenv ns-3 is installed in, see benchmarks/README.md), between two roun
 acomms-sim's runs, and prints the ratio of the medians, acomms-sim over ns-3: without the
 trace against ns-3 without tracing, with the trace against ns-3 with ``EnableAsciiAll`` (and
 against ns-3 without tracing), in wall time and in CPU time (``time.process_time`` around
-the same calls). On a shared machine the ratio, measured within one run of this script, moves
-less with the load than either figure, and the CPU-time ratio less than the wall-time one.
+the same calls), and of the best wall times (the runs the other jobs disturbed least). On a
+shared machine the ratio, measured within one run of this script, moves less with the load
+than either figure, and the CPU-time ratio less than the wall-time one.
 Issue 12's target: at least 0.5 without the trace and 0.4 with it.
 """
 
@@ -88,13 +89,15 @@ def ns3_round(python: str, repeat: int,
     return out
 
 
-def summary(label: str, n: int, walls: list[float], cpus: list[float]) -> tuple[float, float]:
-    """Print a case's figures; return receptions per second of median wall and CPU time."""
+def summary(label: str, n: int, walls: list[float],
+            cpus: list[float]) -> tuple[float, float, float]:
+    """Print a case's figures; return receptions per second of median wall and CPU time and
+    of the best wall time."""
     best, median, cpu = min(walls), statistics.median(walls), statistics.median(cpus)
     print(f"{label:24s} {n:6d} receptions, {len(walls):2d} runs: wall best {best:.4f} s, "
           f"median {median:.4f} s -> {n / best:,.0f} receptions/s (best), {n / median:,.0f} "
           f"(median); CPU median {cpu:.4f} s -> {n / cpu:,.0f}")
-    return n / median, n / cpu
+    return n / median, n / cpu, n / best
 
 
 def main() -> None:
@@ -122,9 +125,10 @@ def main() -> None:
         return
     ns3_rate = {case: summary(f"ns-3 {case}", *ns3[case])
                 for case in ("no trace", "ascii trace")}
-    for i, clock in enumerate(("wall", "CPU")):
+    for i, clock in enumerate(("wall time, medians", "CPU time, medians",
+                               "wall time, best runs")):
         untraced, traced = rate["no trace"][i], rate["trace written"][i]
-        print(f"ratio acomms-sim / ns-3 ({clock} time, medians): no trace "
+        print(f"ratio acomms-sim / ns-3 ({clock}): no trace "
               f"{untraced / ns3_rate['no trace'][i]:.2f} (target 0.5); trace written "
               f"{traced / ns3_rate['ascii trace'][i]:.2f} against ns-3's ascii trace, "
               f"{traced / ns3_rate['no trace'][i]:.2f} against ns-3 untraced (target 0.4)")

@@ -75,6 +75,8 @@ class JsonlSink:
         self._links: dict[tuple[str, str, float, float], tuple[str, str]] = {}
         self._fates: dict[tuple[str, str | None], str] = {}
         self._fate_of = _Fates()
+        self._last_of: dict[str, tuple[tuple[str, ...], tuple[float, ...], tuple[float, ...],
+                                       tuple[tuple[str, str], ...]]] = {}
         self._batches: dict[tuple[str, tuple[str, ...], tuple[float, ...], tuple[float, ...]],
                             tuple[tuple[str, str], ...]] = {}
         self._buf: list[str] = []
@@ -128,9 +130,12 @@ class JsonlSink:
             total = t + t_end + t_gen
             if total - total == 0.0:  # all finite: repr is what _f writes
                 buf = self._buf
-                buf.append(f'{{"t": {t!r}, "ev": "tx", "pkt": {r.pkt}, "src": {self._n(r.src)}, '
-                           f'"bytes": {r.bytes}, "t_end": {t_end!r}, "msg": {self._n(r.msg)}, '
-                           f'"t_gen": {t_gen!r}{tail}}}\n')
+                start = repr(t)
+                names = self._names
+                src, msg = names.get(r.src) or self._n(r.src), names.get(r.msg) or self._n(r.msg)
+                buf.append(f'{{"t": {start}, "ev": "tx", "pkt": {r.pkt}, "src": {src}, '
+                           f'"bytes": {r.bytes}, "t_end": {t_end!r}, "msg": {msg}, '
+                           f'"t_gen": {start if t_gen is t else repr(t_gen)}{tail}}}\n')
                 if len(buf) >= 512:
                     self._drain()
                 return
@@ -191,16 +196,23 @@ class JsonlSink:
                                "lost" if c else "delivered", c,
                                None if snr_db is None else snr_db[i])
             return
-        # what the same receivers, distances and delays repeat is formatted once
-        key = (src, dst, dist_m, delay_s)
-        links = self._batches.get(key)
-        if links is None:
-            if len(self._batches) >= 4096:
-                self._batches.clear()
-            links = self._batches[key] = tuple(
-                (f', "src": {self._n(src)}, "dst": {self._n(d)}, "t_start": ',
-                 f', "dist_m": {_f(x)}, "delay_s": {_f(y)}, ')
-                for d, x, y in zip(dst, dist_m, delay_s, strict=True))
+        # what the same receivers, distances and delays repeat is formatted once (a sender's
+        # last ones, which the channel hands over as the same objects, known at a glance)
+        last = self._last_of.get(src)
+        if last is not None and last[0] is dst and last[1] is dist_m and last[2] is delay_s:
+            links = last[3]
+        else:
+            key = (src, dst, dist_m, delay_s)
+            found = self._batches.get(key)
+            if found is None:
+                if len(self._batches) >= 4096:
+                    self._batches.clear()
+                found = self._batches[key] = tuple(
+                    (f', "src": {self._n(src)}, "dst": {self._n(d)}, "t_start": ',
+                     f', "dist_m": {_f(x)}, "delay_s": {_f(y)}, ')
+                    for d, x, y in zip(dst, dist_m, delay_s, strict=True))
+            links = found
+            self._last_of[src] = (dst, dist_m, delay_s, links)
         head = f', "ev": "rx", "pkt": {pkt}'
         # t and t_start are Python floats from the channel: repr is exact JSON
         if snr_db is None:
