@@ -539,8 +539,9 @@ class Channel:
         """Put ``packet`` on air from ``modem``'s node over ``[t0, t1]``.
 
         In the protocol model (``collisions`` ``all`` or ``none``) without frame errors,
-        clocks, ranging or carrier sense, a transmission's receptions are handled together
-        (batched mode, decided at the first transmission): one ``_Burst`` holds them, their
+        clocks, ranging or carrier sense, with some node that nothing listens to, a
+        transmission's receptions are handled together (batched mode, decided at the first
+        transmission): one ``_Burst`` holds them, their
         overlaps with the other bursts on air are marked transmission by transmission, and
         they are traced together. The trace is the same, record for record.
         """
@@ -554,8 +555,12 @@ class Channel:
             hook(tx)
         batched = self._batched
         if batched is None:
+            # (where every node listens, every reception has its own event: nothing to batch)
+            listened = (self.receivers.keys() | self.taps.keys() | self.handlers.keys()
+                        | self.range_receivers.keys())
             batched = self._batched = (self._plain and self.ranging is None
-                                       and not self.sense_levels)
+                                       and not self.sense_levels
+                                       and not self._everyone <= listened)
         if batched:
             self._transmit_burst(packet, src, t0, t1)
             return

@@ -20,6 +20,15 @@ from acomms_sim.trace.sinks import CommsCounter, JsonlSink, MemorySink
 from tests.conftest import scenario
 
 
+def test_batched_where_some_node_is_not_listened_to():
+    ring = build_world(CASES["ring"])
+    ring.run()
+    assert ring.channel._batched is True  # comms only: nothing listens anywhere
+    agents = build_world(CASES["agents listening, moving"])
+    agents.run()
+    assert agents.channel._batched is False  # an agent at every node: an event each
+
+
 def test_subscribe_takes_rx_batch_beside_rx_fields():
     hooks = TraceHooks()
     counter = CommsCounter(["a", "b"], 10.0)
@@ -145,8 +154,9 @@ CASES["one node listening"] = scenario(  # a tap at auv2 (below)
 
 def _run(s, tmp_path, name, batched, tapped=None):
     world = build_world(s)
-    if not batched:
-        world.channel._batched = False  # one reception at a time, as before batching
+    # batched, even where every node listens (the channel would not batch there by itself),
+    # or one reception at a time, as before batching
+    world.channel._batched = batched
     if tapped is not None:
         world.channel.taps["auv2"] = lambda packet, record: tapped.append(
             (world.env.now, packet.id, record))
