@@ -313,8 +313,12 @@ def run(scenario: Scenario | str | Path, out: str | Path | None = None, *,
         check_work(s, out_dir)
     lock = prepare_out(out_dir, force) if out_dir is not None else None
     try:
-        return _run_into(s, out_dir, on_progress=on_progress, should_stop=should_stop,
-                         plots=plots, build_options=build_options, driver=driver)
+        results = _run_into(s, out_dir, on_progress=on_progress, should_stop=should_stop,
+                            build_options=build_options, driver=driver)
+        if plots and out_dir is not None and not results.metrics["interrupted"]:
+            # drawn once the run's world is gone, so that its memory serves the figures
+            _plot_atomically(out_dir)
+        return results
     finally:
         if lock is not None:
             lock.release()
@@ -322,7 +326,7 @@ def run(scenario: Scenario | str | Path, out: str | Path | None = None, *,
 
 def _run_into(s: Scenario, out_dir: Path | None, *,
               on_progress: Callable[[float], None] | None,
-              should_stop: Callable[[], bool] | None, plots: bool,
+              should_stop: Callable[[], bool] | None,
               build_options: dict[str, Any] | None,
               driver: Callable[[Any], Any] | None) -> Results:
     """``run`` once the output folder (if any) is held: every file but the streamed trace is
@@ -378,8 +382,6 @@ def _run_into(s: Scenario, out_dir: Path | None, *,
     metrics = json.loads(text)
     if out_dir is not None:
         write_text_atomic(out_dir / "metrics.json", text)
-        if plots and not stats.interrupted:
-            _plot_atomically(out_dir)
     return Results(s, metrics, out_dir, memory, states, estimates)
 
 

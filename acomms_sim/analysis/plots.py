@@ -4,7 +4,13 @@ run with one vehicle, states.png (the paper's Fig. 3 style).
 Lives here: ``plot_run`` and one function per figure, each reading a run's output folder
 (``states.parquet``, ``estimates.parquet``, ``trace.jsonl``). matplotlib is imported inside the
 functions (Agg backend), so ``import acomms_sim`` never loads it. Not here: the packet-level
-figures (``trace_plots.py``: timeline, link graph, impact, replay).
+figures (``trace_plots.py``: timeline, link graph, impact, replay), or reading and thinning
+the figures' data (``plot_data.py``).
+
+The files are read a batch at a time and every line thinned to what its figure can show (per
+time bin its first and last samples and each plotted column's extremes, ``plot_data``), so
+drawing a run takes memory that does not grow with its length: an hour of 24 agents (0.9 M
+state rows, 20 M estimate rows) draws in about as much as ten minutes.
 
 Every agent keeps one colour in every figure (``agent_colours``: a qualitative palette without
 the target's green and the silence's red), so a line can be followed from one figure to the
@@ -36,6 +42,19 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+
+from acomms_sim.analysis.plot_data import (
+    BINS,
+    SettlingTime,
+    Thinner,
+    Unwrap,
+    comms_windows,
+    last_time,
+    table_batches,
+    table_ids,
+    table_rows,
+    whole_times,
+)
 
 AGENT_COLOURS = ("#1f77b4", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf", "#bcbd22",
                  "#7f7f7f", "#393b79", "#ad494a")
@@ -95,20 +114,64 @@ def _at(s: pd.DataFrame, t: float) -> tuple[float, float]:
     return (float(np.interp(t, tt, s["x"].to_numpy())), float(np.interp(t, tt, s["y"].to_numpy())))
 
 
+def _save(plt: Any, fig: Any, out: str | os.PathLike[str], dpi: int) -> None:
+    """Write and close a figure, the layout's renderer let go first: Agg keeps one
+    canvas-sized renderer (``tight_layout``'s, at the figure's dpi), and saving at another
+    dpi makes a second one, both alive at once (22 and 27 MB for comms.png of 24 agents)."""
+    canvas = fig.canvas
+    if getattr(canvas, "_lastKey", None) is not None and hasattr(canvas, "renderer"):
+        del canvas.renderer
+        canvas._lastKey = None
+    fig.savefig(out, dpi=dpi)
+    plt.close(fig)
+
+
 _LABEL_BOX = {"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.7}
 
 
+def _span(run: Path, header: dict[str, Any]) -> tuple[float, float]:
+    """The time axis of a run's series: 0 to the last time of states.parquet (the duration
+    when it has no rows)."""
+    t_end = last_time(run / "states.parquet")
+    return 0.0, float(t_end if t_end is not None else header.get("duration", 0.0))
+
+
+def _thinned_states(path: Path, columns: list[str], *, span: tuple[float, float],
+                    keep_at: Any = (), bins: int = BINS) -> dict[str, pd.DataFrame]:
+    """Each id's rows of states.parquet (``t`` and ``columns``), read a batch at a time and
+    thinned to what a figure shows (``plot_data.thin_indices``), in time order; the ids in
+    order of first appearance."""
+    names: dict[str, int] = {}
+    thin = Thinner(span, bins=bins, keep_at=keep_at, columns=len(columns))
+    for batch in table_batches(path, ["t", "id", *columns]):
+        ids = batch["id"].to_numpy()
+        for a in pd.unique(ids):
+            names.setdefault(str(a), len(names))
+        thin.add(batch["t"].to_numpy(), batch[columns].to_numpy(dtype=float),
+                 pd.Series(ids).map(names).to_numpy(dtype=np.int64))
+    series = thin.series()
+    return {a: pd.DataFrame(series[k], columns=["t", *columns]) for a, k in names.items()
+            if k in series}
+
+
 def plot_trajectories(run: str | os.PathLike[str], out: str | os.PathLike[str]) -> Path:
-    """The paths of the target and the agents, seen from above, with time marks."""
+    """The paths of the target and the agents, seen from above, with time marks.
+
+    states.parquet is read a batch at a time and each path thinned to what the figure shows
+    (``plot_data``), keeping the samples on either side of every time mark and of every
+    silence's start and end."""
     run = Path(run)
     plt = _plt()
-    states = pd.read_parquet(run / "states.parquet")
     header = _header(run)
-    t_end = float(states["t"].max()) if len(states) else 0.0
+    span = _span(run, header)
+    t_end = span[1]
     step = time_step(float(header.get("duration", t_end)) or t_end)
     marks = np.arange(step, t_end + 1e-9, step)
+    windows = [w for n in header.get("nodes", []) for w in _tx_windows(header, n)]
+    paths = _thinned_states(run / "states.parquet", ["x", "y"], span=span,
+                            keep_at=[*marks, *[t for w in windows for t in w]])
     fig, ax = plt.subplots(figsize=(8.5, 7.5))
-    tgt = states[states["id"] == "target"].sort_values("t")
+    tgt = paths.get("target", pd.DataFrame(columns=["t", "x", "y"]))
     if len(tgt):
         still = float(np.ptp(tgt[["x", "y"]].to_numpy(), axis=0).max()) < 1.0
         ax.plot(tgt.x, tgt.y, color=TARGET_GREEN, lw=2.6, zorder=3,
@@ -127,10 +190,10 @@ def plot_trajectories(run: str | os.PathLike[str], out: str | os.PathLike[str]) 
             text = f"{m0:g} s" if m0 == m1 else f"{m0:g}-{m1:g} s"
             ax.annotate(text, (px, py), xytext=(5, -10), textcoords="offset points",
                         fontsize=7, color="#1a5e1f", zorder=6, bbox=_LABEL_BOX)
-    agents = [a for a in header.get("nodes", []) if a in set(states["id"].astype(str))]
+    agents = [a for a in header.get("nodes", []) if a in paths]
     colours = agent_colours(agents)
     for a in agents:
-        s = states[states["id"] == a].sort_values("t")
+        s = paths[a]
         colour = colours[a]
         ax.plot(s.x, s.y, color=colour, lw=1.3, label=a, zorder=2)
         ax.plot(s.x.iloc[0], s.y.iloc[0], "o", color=colour, ms=6, zorder=4)
@@ -178,23 +241,25 @@ def plot_trajectories(run: str | os.PathLike[str], out: str | os.PathLike[str]) 
     ax.grid(alpha=0.3)
     ax.legend(handles=handles, loc="center left", bbox_to_anchor=(1.01, 0.5), fontsize=8)
     fig.tight_layout()
-    fig.savefig(out, dpi=120)
-    plt.close(fig)
+    _save(plt, fig, out, dpi=120)
     return Path(out)
 
+
+ERROR_BINS = 1000
+"""Time bins of each observer-subject pair's line in errors.png (more than the estimation
+panel's pixel columns: some 750 at 120 dpi); a 24-agent run has 552 such lines."""
+_PAIR = 1 << 20  # pair key = observer * _PAIR + subject
 
 SETTLING_BAND = 0.02
 """The settling band: each of x and y within 2 % of its own step (``vehicle info``'s
 definition, ``acomms_sim.agent.vehicle_info.settling_time``)."""
 
 
-def _vehicles(states: pd.DataFrame, header: dict[str, Any]) -> list[str]:
-    """The agents that are vehicles: those with a recorded set-point (static nodes have none)."""
-    ids = [a for a in header.get("nodes", []) if a in set(states["id"].astype(str))]
-    if "ref_x" not in states.columns:
-        return ids
-    has_ref = states.groupby("id", observed=True)["ref_x"].apply(lambda c: c.notna().any())
-    return [a for a in ids if bool(has_ref.get(a, False))]
+def _vehicles(run: Path, header: dict[str, Any]) -> list[str]:
+    """The agents that are vehicles: those with a recorded set-point (static nodes have none),
+    in the header's order (states.parquet read a batch at a time)."""
+    ids, with_ref = table_ids(run / "states.parquet")
+    return [a for a in header.get("nodes", []) if a in ids and a in with_ref]
 
 
 def step_settling(s: pd.DataFrame) -> tuple[np.ndarray, float] | None:
@@ -224,26 +289,68 @@ def step_settling(s: pd.DataFrame) -> tuple[np.ndarray, float] | None:
     return ref[-1], ts
 
 
+_ANGLES = ("roll", "pitch", "yaw")
+
+
+def _one_vehicle(path: Path, agent: str, *, span: tuple[float, float]) -> pd.DataFrame:
+    """One agent's rows of states.parquet, read a batch at a time, its angles unwrapped
+    (``numpy.unwrap`` across the batches) and every column thinned to what states.png
+    shows."""
+    import pyarrow.parquet as pq
+
+    with pq.ParquetFile(path) as pf:
+        names = pf.schema_arrow.names
+    cols = ["x", "y", "z", *_ANGLES, "u", "v", "w", *[c for c in ("ref_x", "ref_y")
+                                                      if c in names]]
+    thin = Thinner(span, columns=len(cols))
+    unwrap = {c: Unwrap() for c in _ANGLES}
+    for batch in table_batches(path, ["t", "id", *cols]):
+        mine = batch[batch["id"].to_numpy() == agent]
+        for c in _ANGLES:
+            mine = mine.assign(**{c: unwrap[c](mine[c].to_numpy())})
+        thin.add(mine["t"].to_numpy(), mine[cols].to_numpy(dtype=float))
+    rows = thin.series().get(0, np.zeros((0, 1 + len(cols))))
+    return pd.DataFrame(rows, columns=["t", *cols])
+
+
+def _step_settling(path: Path, agent: str, s: pd.DataFrame
+                   ) -> tuple[np.ndarray, float] | None:
+    """``step_settling`` of ``agent`` with its settling time from every sample of
+    states.parquet (read a batch at a time); ``s``: its thinned rows (first and last rows,
+    and each set-point's extremes, kept)."""
+    if "ref_x" not in s.columns or s["ref_x"].isna().all() or not len(s):
+        return None
+    ref = s[["ref_x", "ref_y"]].to_numpy()
+    if np.ptp(ref, axis=0).max() > 1e-3:
+        return None
+    settle = SettlingTime(s[["x", "y"]].to_numpy()[0], ref[-1], SETTLING_BAND)
+    for batch in table_batches(path, ["t", "id", "x", "y"]):
+        mine = batch[batch["id"].to_numpy() == agent]
+        settle.add(mine["t"].to_numpy(), mine[["x", "y"]].to_numpy())
+    return ref[-1], settle.value()
+
+
 def plot_states(run: str | os.PathLike[str], out: str | os.PathLike[str],
                 agent: str | None = None) -> Path:
     """One vehicle's states against time, as in the paper's Fig. 3 (the LQR step).
 
     Four panels: x and y with their set-points, the 2 % bands and the settling time (when the
     set-point never moves, see ``step_settling``); the depth change from the start, in mm, with
-    its largest excursion; roll, pitch and yaw; the body velocities u, v, w.
+    its largest excursion; roll, pitch and yaw; the body velocities u, v, w. states.parquet is
+    read a batch at a time and each line thinned to what the figure shows (``plot_data``).
     """
     run = Path(run)
     plt = _plt()
-    states = pd.read_parquet(run / "states.parquet")
     header = _header(run)
+    path = run / "states.parquet"
     if agent is None:
-        vehicles = _vehicles(states, header)
+        vehicles = _vehicles(run, header)
         if not vehicles:
             raise ValueError(f"{run}: no vehicle in states.parquet")
         agent = vehicles[0]
-    s = states[states["id"].astype(str) == agent].sort_values("t").reset_index(drop=True)
+    s = _one_vehicle(path, agent, span=_span(run, header))
     t = s["t"].to_numpy()
-    step = step_settling(s)
+    step = _step_settling(path, agent, s)
     fig, axes = plt.subplots(2, 2, figsize=(11, 7.5), sharex=True)
     ax = axes[0, 0]
     for col, colour in (("x", "C0"), ("y", "C1")):
@@ -278,7 +385,7 @@ def plot_states(run: str | os.PathLike[str], out: str | os.PathLike[str],
     ax.set_title(f"Depth (start z = {s['z'].iloc[0]:g} m): temporary change, returns")
     ax = axes[1, 0]
     for col, colour in (("roll", "C3"), ("pitch", "C4"), ("yaw", "C5")):
-        ax.plot(t, np.degrees(np.unwrap(s[col].to_numpy())), color=colour, lw=1.2, label=col)
+        ax.plot(t, np.degrees(s[col].to_numpy()), color=colour, lw=1.2, label=col)  # unwrapped
     ax.set_ylabel("angle (deg)")
     ax.set_title("Attitude")
     ax.legend(loc="upper right", fontsize=8)
@@ -299,8 +406,7 @@ def plot_states(run: str | os.PathLike[str], out: str | os.PathLike[str],
                  f"({step[0][0]:.3g}, {step[0][1]:.3g})")
     fig.suptitle(f"{header.get('scenario', run.name)}: {agent}'s states{where}")
     fig.tight_layout()
-    fig.savefig(out, dpi=120)
-    plt.close(fig)
+    _save(plt, fig, out, dpi=120)
     return Path(out)
 
 
@@ -364,6 +470,57 @@ def age_of_information(rx_t: np.ndarray, gen_t: np.ndarray, grid: np.ndarray) ->
     return grid - fresh
 
 
+def _radial_errors(path: Path, radius: float, *, span: tuple[float, float]
+                   ) -> tuple[dict[str, np.ndarray], list[str], set[str]]:
+    """Each agent's radial error ``|distance to the target - radius|`` at the times the
+    target has a row, thinned (``plot_data``): agent -> rows (t, error); with the ids of
+    states.parquet and those with a set-point. Read a batch at a time, a sample's rows
+    together (``whole_times``)."""
+    names: dict[str, int] = {}
+    with_ref: set[str] = set()
+    thin = Thinner(span)
+    for batch in whole_times(table_batches(path, ["t", "id", "x", "y", "z", "ref_x"])):
+        ids = batch["id"].to_numpy()
+        for a in pd.unique(ids):
+            names.setdefault(str(a), len(names))
+        with_ref.update(str(a) for a in pd.unique(ids[batch["ref_x"].notna().to_numpy()]))
+        t = batch["t"].to_numpy()
+        xyz = batch[["x", "y", "z"]].to_numpy(dtype=float)
+        is_tgt = ids == "target"
+        tt, txyz = t[is_tgt], xyz[is_tgt]
+        rest = np.flatnonzero(~is_tgt)
+        k = np.minimum(np.searchsorted(tt, t[rest]), max(len(tt) - 1, 0))
+        if len(tt):
+            rest, k = rest[tt[k] == t[rest]], k[tt[k] == t[rest]]
+        else:
+            rest, k = rest[:0], k[:0]
+        d = np.linalg.norm(xyz[rest] - txyz[k], axis=1)
+        thin.add(t[rest], np.abs(d - radius),
+                 pd.Series(ids[rest]).map(names).to_numpy(dtype=np.int64))
+    series = thin.series()
+    return ({a: series[k] for a, k in names.items() if k in series}, list(names),
+            with_ref)
+
+
+def _pair_errors(path: Path, *, span: tuple[float, float]
+                 ) -> dict[tuple[str, str], np.ndarray]:
+    """Each observer-subject pair's estimation error (``err_m``) from estimates.parquet, read
+    a batch at a time and thinned (``plot_data``): (observer, subject) -> rows (t, err_m)."""
+    if not path.is_file():
+        return {}
+    names: dict[str, int] = {}
+    thin = Thinner(span, bins=ERROR_BINS)
+    for batch in table_batches(path, ["t", "observer", "subject", "err_m"]):
+        obs, subj = batch["observer"].to_numpy(), batch["subject"].to_numpy()
+        for a in (*pd.unique(obs), *pd.unique(subj)):
+            names.setdefault(str(a), len(names))
+        key = (pd.Series(obs).map(names).to_numpy(dtype=np.int64) * _PAIR
+               + pd.Series(subj).map(names).to_numpy(dtype=np.int64))
+        thin.add(batch["t"].to_numpy(), batch["err_m"].to_numpy(dtype=float), key)
+    who = {k: a for a, k in names.items()}
+    return {(who[k // _PAIR], who[k % _PAIR]): rows for k, rows in thin.series().items()}
+
+
 def plot_errors(run: str | os.PathLike[str], out: str | os.PathLike[str], *,
                 radius: float | None = None) -> Path:
     """Radial error per agent, and estimation error per observer-subject pair, against time."""
@@ -371,25 +528,22 @@ def plot_errors(run: str | os.PathLike[str], out: str | os.PathLike[str], *,
 
     run = Path(run)
     plt = _plt()
-    states = pd.read_parquet(run / "states.parquet")
-    estimates = pd.read_parquet(run / "estimates.parquet")
     header = _header(run)
     if radius is None:
         import yaml
 
         resolved = yaml.safe_load((run / "scenario.resolved.yaml").read_text(encoding="utf-8"))
         radius = float(resolved["formation"]["radius"])
+    span = _span(run, header)
+    radial, ids, with_ref = _radial_errors(run / "states.parquet", float(radius), span=span)
+    pair_errors = _pair_errors(run / "estimates.parquet", span=span)
+    release_memory()  # the table reader's buffers, before the figure's
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(10, 8), sharex=True)
-    tgt = states[states["id"] == "target"].sort_values("t").set_index("t")
-    agents = [a for a in header.get("nodes", []) if a in set(states["id"].astype(str))]
+    agents = [a for a in header.get("nodes", []) if a in ids]
     colours = agent_colours(agents)
-    for a in _vehicles(states, header):
-        s = states[states["id"] == a].sort_values("t").set_index("t")
-        joined = s[["x", "y", "z"]].merge(tgt[["x", "y", "z"]], left_index=True,
-                                          right_index=True, suffixes=("", "_t"))
-        d = np.linalg.norm(joined[["x", "y", "z"]].to_numpy()
-                           - joined[["x_t", "y_t", "z_t"]].to_numpy(), axis=1)
-        ax1.plot(joined.index, np.abs(d - radius), color=colours[a], lw=1.0, label=a)
+    for a in [a for a in agents if a in with_ref]:
+        r = radial.get(a, np.zeros((0, 2)))
+        ax1.plot(r[:, 0], r[:, 1], color=colours[a], lw=1.0, label=a)
     lost = 0.5 * radius
     ax1.axhline(lost, color="k", ls="--", lw=0.9)
     ax1.text(0.005, lost, f"radial lost threshold: 0.5 x radius = {lost:g} m, for 10 s in a row",
@@ -398,13 +552,12 @@ def plot_errors(run: str | os.PathLike[str], out: str | os.PathLike[str], *,
     ax1.set_ylim(0.0, max(1.25 * lost, ax1.get_ylim()[1]) * 1.12)
     ax1.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5))
     ax1.grid(alpha=0.3)
-    pairs = estimates.groupby(["observer", "subject"], observed=True)
-    many = pairs.ngroups > 8
+    many = len(pair_errors) > 8
     seen: set[str] = set()
     rank = {a: k for k, a in enumerate(agents)}
     floor = 0.05  # m: errors below 5 cm are drawn at 5 cm
-    for (obs, subj), g in sorted(pairs, key=lambda kv: (rank.get(str(kv[0][1]), 0),
-                                                        rank.get(str(kv[0][0]), 0))):
+    for (obs, subj), g in sorted(pair_errors.items(), key=lambda kv: (rank.get(kv[0][1], 0),
+                                                                      rank.get(kv[0][0], 0))):
         colour = colours.get(str(subj), "k")
         if many:  # one legend entry per agent estimated; its observers share its colour
             label = f"estimates of {subj}" if subj not in seen else None
@@ -413,7 +566,7 @@ def plot_errors(run: str | os.PathLike[str], out: str | os.PathLike[str], *,
         else:  # few pairs: each named, the observer told apart by the line style
             label = f"{obs}'s estimate of {subj}"
             style = ("-", "--", ":", "-.")[rank.get(str(obs), 0) % 4]
-        ax2.plot(g.t, np.maximum(g.err_m, floor), lw=0.8, color=colour, label=label,
+        ax2.plot(g[:, 0], np.maximum(g[:, 1], floor), lw=0.8, color=colour, label=label,
                  alpha=0.85, ls=style)
     ax2.set_ylabel("estimation error (m, log scale)")
     ax2.set_yscale("log")
@@ -422,7 +575,7 @@ def plot_errors(run: str | os.PathLike[str], out: str | os.PathLike[str], *,
     ax2.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
     ax2.set_xlabel("t (s)")
     ax2.grid(alpha=0.3)
-    if len(estimates):
+    if pair_errors:
         title = "colour: agent estimated\n(a line per observer)" if many else None
         ax2.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5), title=title,
                    title_fontsize=7)
@@ -430,56 +583,53 @@ def plot_errors(run: str | os.PathLike[str], out: str | os.PathLike[str], *,
         _dropout_bars(ax, header, colours)
     ax1.set_title(f"{header.get('scenario', run.name)}: formation and estimation error")
     fig.tight_layout()
-    fig.savefig(out, dpi=120)
-    plt.close(fig)
+    _save(plt, fig, out, dpi=120)
     return Path(out)
 
 
 def plot_comms(run: str | os.PathLike[str], out: str | os.PathLike[str], *,
                window_s: float = 10.0) -> Path:
     """Per receiver: the deliveries from each sender per second, in one lane per sender, and
-    the largest age of its information about each sender in each window, against time."""
+    the largest age of its information about each sender in each window, against time.
+
+    The trace is read a batch at a time and the windows' counts and ages accumulated as it
+    goes (``plot_data.CommsWindows``)."""
     from matplotlib.ticker import FuncFormatter, LogLocator
 
-    from acomms_sim.analysis.trace_summary import receptions
-    from acomms_sim.trace import read
+    from acomms_sim.trace.read import read_batches
 
     run = Path(run)
     plt = _plt()
-    records = read(run)
-    header = dict(records.attrs.get("header", {}))
-    duration = float(header.get("duration", records["t"].max() if len(records) else 0.0))
+    header = _header(run)
+    if header.get("duration") is not None:
+        duration = float(header["duration"])
+    else:  # the last record's time
+        duration = max((float(b["t"].max()) for b in read_batches(run, columns=("t",))
+                        if len(b)), default=0.0)
     nodes = [str(n) for n in header.get("nodes", [])]
     colours = agent_colours(nodes)
-    rx = receptions(records)
-    rx = rx.assign(src=rx["src"].astype(str), dst=rx["dst"].astype(str))
-    if "msg" in rx.columns:  # the own-position broadcasts (other kinds keep their own rates)
-        rx = rx[rx["msg"].isna() | (rx["msg"] == "position")]
-    receivers = [n for n in nodes if n in set(rx["dst"])] or nodes[:1]
     period = float(header["broadcast_period"]) if header.get("broadcast_period") else None
     ceiling = 1.0 / period if period else 1.0
     if period:  # whole periods per window, so that a periodic sender fills its lane exactly
         window_s = period * max(1, round(window_s / period))
+    edges = window_edges(duration, window_s)
+    heard = comms_windows(run, nodes, edges, per_window=20)  # 20 age samples per window
+    release_memory()  # the trace reader's buffers, before the figure's
+    receivers = heard.receivers() or nodes[:1]
     fig, axes = plt.subplots(len(receivers), 2, figsize=(12, 1.9 * len(receivers) + 1.4),
                              sharex=True, squeeze=False)
-    edges = window_edges(duration, window_s)
-    widths = np.diff(edges)
-    grid = np.linspace(0.0, edges[-1], 20 * len(widths) + 1)  # 20 samples per window
     lane_h = 0.8
     for row, dst in enumerate(receivers):
         ax1, ax2 = axes[row]
         senders = [n for n in nodes if n != dst]
-        mine = rx[rx["dst"] == dst]
         for lane, src in enumerate(senders):
-            ok = mine[(mine["src"] == src) & (mine["outcome"] == "delivered")]
-            rate = delivered_per_s(ok["t_gen"].to_numpy(), edges)
+            rate = heard.rate(dst, src)
             base = len(senders) - 1 - lane
             ax1.fill_between(edges, base, base + lane_h * np.append(rate, rate[-1]) / ceiling,
                              step="post", color=colours[src], alpha=0.75, lw=0)
             ax1.plot([0, edges[-1]], [base + lane_h] * 2, color="k", ls=":", lw=0.6)
-            if (mine["src"] == src).any():
-                age = age_of_information(ok["t"].to_numpy(), ok["t_gen"].to_numpy(), grid)
-                peak = age[1:].reshape(len(widths), 20).max(axis=1)
+            if heard.any_reception(dst, src):
+                peak = heard.age_peak(dst, src)
                 ax2.step(edges, np.maximum(np.append(peak, peak[-1]), 0.1), where="post",
                          color=colours[src], lw=2.6 - 1.6 * lane / max(1, len(senders) - 1),
                          label=src)
@@ -492,7 +642,7 @@ def plot_comms(run: str | os.PathLike[str], out: str | os.PathLike[str], *,
         ax2.yaxis.set_major_locator(LogLocator(base=10.0))
         ax2.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
         ax2.set_ylabel(f"age of {dst}'s news\nof each sender (s)", fontsize=8)
-        if len(mine):
+        if heard.any_reception(dst):
             ax2.legend(fontsize=6.5, loc="center left", title="sender", title_fontsize=6.5,
                        bbox_to_anchor=(1.0, 0.5))
         else:
@@ -510,8 +660,7 @@ def plot_comms(run: str | os.PathLike[str], out: str | os.PathLike[str], *,
                          "\n(log scale; grows while a sender is silent)", fontsize=9)
     fig.suptitle(f"{header.get('scenario', run.name)}: what each agent hears")
     fig.tight_layout()
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
+    _save(plt, fig, out, dpi=110)
     return Path(out)
 
 
@@ -545,22 +694,43 @@ def plot_dropouts(windows: list[dict[str, Any]], nodes: list[str], duration: flo
     ax.legend(handles=handles, fontsize=7, ncol=4, loc="upper center",
               bbox_to_anchor=(0.5, -0.25))
     fig.tight_layout()
-    fig.savefig(out, dpi=120)
-    plt.close(fig)
+    _save(plt, fig, out, dpi=120)
     return Path(out)
 
 
 def plot_run(run: str | os.PathLike[str], out_dir: str | os.PathLike[str] | None = None
              ) -> list[Path]:
-    """Every figure a run supports, into ``out_dir`` (default: the run folder)."""
+    """Every figure a run supports, into ``out_dir`` (default: the run folder).
+
+    The tables and the trace are read a batch at a time and each series thinned to what a
+    figure shows (``plot_data``), so memory does not grow with the run's length."""
     run = Path(run)
     dest = Path(out_dir) if out_dir is not None else run
     dest.mkdir(parents=True, exist_ok=True)
+    release_memory()
     made = [plot_trajectories(run, dest / "trajectories.png")]
-    if len(_vehicles(pd.read_parquet(run / "states.parquet"), _header(run))) == 1:
+    release_memory()
+    if len(_vehicles(run, _header(run))) == 1:
         made.append(plot_states(run, dest / "states.png"))
+        release_memory()
     est = run / "estimates.parquet"
-    if est.is_file() and len(pd.read_parquet(est, columns=["t"])):
+    if est.is_file() and table_rows(est):
         made.append(plot_errors(run, dest / "errors.png"))
+        release_memory()
     made.append(plot_comms(run, dest / "comms.png"))
+    release_memory()
     return made
+
+
+def release_memory() -> None:
+    """Collect garbage and hand the C heap's free pages back to the system (glibc's
+    ``malloc_trim``, where there is one), so that one figure's peak does not stack on the
+    freed but still resident memory of the one before (or of the run)."""
+    import ctypes
+    import gc
+
+    gc.collect()
+    try:
+        ctypes.CDLL(None).malloc_trim(0)
+    except (AttributeError, OSError):  # not glibc
+        pass

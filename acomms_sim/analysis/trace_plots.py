@@ -231,18 +231,35 @@ def timeline(run_or_path: str | os.PathLike[str], out: str | os.PathLike[str], *
 
 def _mean_positions(folder: Path, nodes: Sequence[str], t0: float,
                     t1: float) -> dict[str, tuple[float, float]] | None:
-    """Mean (x, y) of each node (and the target) over ``[t0, t1]`` from states.parquet."""
+    """Mean (x, y) of each node (and the target) over ``[t0, t1]`` from states.parquet, read
+    a batch at a time (sums and counts per id; a node without a sample in the window sits at
+    its sample nearest the window's middle)."""
+    from acomms_sim.analysis.plot_data import table_batches
+
     path = folder / "states.parquet"
     if not path.is_file():
         return None
-    st = pd.read_parquet(path, columns=["t", "id", "x", "y"])
-    st = st.assign(id=st["id"].astype(str))
-    out = {}
-    for name, g in st.groupby("id", sort=False):
-        w = g[(g["t"] >= t0) & (g["t"] <= t1)]
-        if not len(w):  # nearest sample to the window's middle
-            w = g.iloc[[int(np.argmin(np.abs(g["t"].to_numpy() - (t0 + t1) / 2)))]]
-        out[str(name)] = (float(w["x"].mean()), float(w["y"].mean()))
+    sums: dict[str, list[float]] = {}  # id -> [sum x, sum y, count]
+    nearest: dict[str, tuple[float, float, float]] = {}  # id -> (|t - mid|, x, y)
+    mid = (t0 + t1) / 2
+    for batch in table_batches(path, ["t", "id", "x", "y"]):
+        ids = batch["id"].to_numpy()
+        t = batch["t"].to_numpy(dtype=float)
+        x, y = batch["x"].to_numpy(dtype=float), batch["y"].to_numpy(dtype=float)
+        inside = (t >= t0) & (t <= t1)
+        gap = np.abs(t - mid)
+        for name in pd.unique(ids):
+            mine = ids == name
+            acc = sums.setdefault(str(name), [0.0, 0.0, 0.0])
+            w = mine & inside
+            acc[0] += float(x[w].sum())
+            acc[1] += float(y[w].sum())
+            acc[2] += float(w.sum())
+            k = int(np.flatnonzero(mine)[np.argmin(gap[mine])])
+            if str(name) not in nearest or gap[k] < nearest[str(name)][0]:
+                nearest[str(name)] = (float(gap[k]), float(x[k]), float(y[k]))
+    out = {name: ((sx / n, sy / n) if n else nearest[name][1:])
+           for name, (sx, sy, n) in sums.items()}
     if not all(n in out for n in nodes):
         return None
     return out
