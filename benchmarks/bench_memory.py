@@ -13,10 +13,15 @@ and what a run holds in memory does not depend on the estimator (the same rows a
 The target (issue 12): at most 500 MB for the hour, and no growth with the run's length: the
 60-minute peak within 10 % of the 10-minute one.
 
+With ``--plots`` the run draws its PNGs too (after the simulation, in the same process: the
+peak is the larger of the run's and the drawing's). ``--plot-only`` draws the PNGs of runs
+already in ``--keep DIR`` (``acomms-sim plot RUN -o RUN/plots``, each in a fresh process) and
+prints that process's peak: the figures' own memory, without the simulation's.
+
 Usage::
 
     python benchmarks/bench_memory.py [--minutes 10 30 60] [--agents 24] [--plots] [--keep DIR]
-                                      [--set KEY=VALUE ...] [--parallel]
+                                      [--set KEY=VALUE ...] [--parallel] [--plot-only]
 
 The figures are recorded in docs/performance.md ("Memory").
 """
@@ -62,6 +67,19 @@ def finish(proc: subprocess.Popen[str], out: Path, t0: float) -> dict[str, float
             "rtf": metrics["runtime"]["realtime_factor"], **sizes}
 
 
+def plot_only(out: Path) -> dict[str, float]:
+    """Draw a kept run's PNGs in a fresh process: its peak RSS (MB) and wall time (s)."""
+    t0 = time.perf_counter()
+    proc = subprocess.Popen([sys.executable, "-m", "acomms_sim", "plot", str(out), "-o",
+                             str(out / "plots")], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True)
+    _, status, usage = os.wait4(proc.pid, 0)
+    err = proc.stderr.read() if proc.stderr else ""
+    if os.waitstatus_to_exitcode(status) != 0:
+        raise SystemExit(f"acomms-sim plot {out} failed:\n{err}")
+    return {"rss_mb": usage.ru_maxrss / 1024, "wall_s": time.perf_counter() - t0}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--minutes", type=float, nargs="+", default=[10, 30, 60])
@@ -72,6 +90,9 @@ def main() -> None:
                     help="start the runs together (each one's peak is its own; the wall times "
                          "then say nothing)")
     ap.add_argument("--keep", type=Path, help="write the runs here (default: a temporary folder)")
+    ap.add_argument("--plot-only", action="store_true",
+                    help="only draw the PNGs of the runs already in --keep (a fresh process "
+                         "each), printing the drawing's peak")
     ap.add_argument("--set", dest="overrides", action="append", metavar="KEY=VALUE",
                     help="a scenario override (repeatable; default: "
                          "estimation.motion_model=constant_velocity)")
@@ -86,15 +107,24 @@ def main() -> None:
     peaks = []
     outs = [base / f"{minutes:g}min" for minutes in args.minutes]
     running: dict[float, tuple[subprocess.Popen[str], float]] = {}
+    if args.plot_only:
+        if args.keep is None:
+            raise SystemExit("--plot-only needs --keep DIR (the runs to draw)")
+        for minutes, out in zip(args.minutes, outs, strict=True):
+            r = plot_only(out)
+            peaks.append(r["rss_mb"])
+            print(f"{args.agents} agents, {minutes:4g} min: acomms-sim plot peak RSS "
+                  f"{r['rss_mb']:6.0f} MB; wall {r['wall_s']:6.0f} s; load average "
+                  f"{os.getloadavg()[0]:.1f}", flush=True)
 
     def launch(minutes: float, out: Path) -> None:
         running[minutes] = (start(args.scenario, args.agents, minutes, out, args.plots,
                                   overrides), time.perf_counter())
 
-    if args.parallel:
+    if args.parallel and not args.plot_only:
         for minutes, out in zip(args.minutes, outs, strict=True):
             launch(minutes, out)
-    for minutes, out in zip(args.minutes, outs, strict=True):
+    for minutes, out in zip([] if args.plot_only else args.minutes, outs, strict=False):
         if minutes not in running:  # one after the other
             launch(minutes, out)
         proc, t0 = running[minutes]
