@@ -34,8 +34,8 @@ import pandas as pd
 from numpy.typing import NDArray
 
 __all__ = ["BATCH_ROWS", "BINS", "CommsWindows", "SettlingTime", "Thinner", "Unwrap",
-           "comms_windows", "last_time", "table_batches", "table_ids", "table_rows", "thin_indices",
-           "whole_times"]
+           "codes", "comms_windows", "last_time", "table_batches", "table_ids", "table_rows",
+           "thin_indices", "whole_times"]
 
 BATCH_ROWS = 1 << 16
 """Rows read at a time from a table (the row group size the run writes)."""
@@ -46,10 +46,11 @@ states.png's, is some 600 px at 120 dpi; trajectories.png's about 800)."""
 
 # -- reading ---------------------------------------------------------------------------------
 def table_batches(path: str | os.PathLike[str], columns: Sequence[str] | None = None, *,
-                  batch_rows: int = BATCH_ROWS) -> Iterator[pd.DataFrame]:
+                  batch_rows: int = BATCH_ROWS, strings: bool = True
+                  ) -> Iterator[pd.DataFrame]:
     """A Parquet table ``batch_rows`` rows at a time (``pyarrow.parquet.ParquetFile
     .iter_batches``), with its categorical columns (``id``, ``observer``, ``subject``) as
-    plain strings (each batch's categories are its own).
+    plain strings (``strings``; else categorical, each batch's categories its own).
 
     Parameters
     ----------
@@ -59,6 +60,8 @@ def table_batches(path: str | os.PathLike[str], columns: Sequence[str] | None = 
         The columns to read (default all).
     batch_rows : int
         Rows per batch at most.
+    strings : bool
+        Categorical columns as strings (default) or as read.
 
     Yields
     ------
@@ -79,7 +82,7 @@ def table_batches(path: str | os.PathLike[str], columns: Sequence[str] | None = 
                                          columns=list(columns) if columns is not None
                                          else None):
                 frame = batch.to_pandas()
-                for name in frame.columns:
+                for name in frame.columns if strings else ():
                     if isinstance(frame[name].dtype, pd.CategoricalDtype):
                         frame[name] = frame[name].astype(str)
                 yield frame
@@ -107,6 +110,17 @@ def whole_times(batches: Iterable[pd.DataFrame]) -> Iterator[pd.DataFrame]:
         yield batch.iloc[:cut].reset_index(drop=True)
     if carry is not None and len(carry):
         yield carry
+
+
+def codes(column: pd.Series, names: dict[str, int]) -> NDArray[np.int64]:
+    """Each value's number in ``names`` (name -> number; a name not yet there is added with
+    the next number), from a categorical or a string column."""
+    cat = column.astype("category") if not isinstance(column.dtype, pd.CategoricalDtype) \
+        else column
+    for name in cat.cat.categories:
+        names.setdefault(str(name), len(names))
+    table = np.array([names[str(c)] for c in cat.cat.categories] + [-1], dtype=np.int64)
+    return np.asarray(table[cat.cat.codes.to_numpy()], dtype=np.int64)  # -1 (missing) -> -1
 
 
 def table_rows(path: str | os.PathLike[str]) -> int:

@@ -48,6 +48,7 @@ from acomms_sim.analysis.plot_data import (
     SettlingTime,
     Thinner,
     Unwrap,
+    codes,
     comms_windows,
     last_time,
     table_batches,
@@ -245,9 +246,10 @@ def plot_trajectories(run: str | os.PathLike[str], out: str | os.PathLike[str]) 
     return Path(out)
 
 
-ERROR_BINS = 1000
-"""Time bins of each observer-subject pair's line in errors.png (more than the estimation
-panel's pixel columns: some 750 at 120 dpi); a 24-agent run has 552 such lines."""
+ERROR_BINS = 500
+"""Time bins of each observer-subject pair's line in errors.png (a bin of about 2 of the
+estimation panel's 900 pixel columns at 120 dpi): a 24-agent run has 552 such lines, at most
+2,000 points each, as many for ten minutes of 10 Hz estimates as for an hour."""
 _PAIR = 1 << 20  # pair key = observer * _PAIR + subject
 
 SETTLING_BAND = 0.02
@@ -510,12 +512,8 @@ def _pair_errors(path: Path, *, span: tuple[float, float]
         return {}
     names: dict[str, int] = {}
     thin = Thinner(span, bins=ERROR_BINS)
-    for batch in table_batches(path, ["t", "observer", "subject", "err_m"]):
-        obs, subj = batch["observer"].to_numpy(), batch["subject"].to_numpy()
-        for a in (*pd.unique(obs), *pd.unique(subj)):
-            names.setdefault(str(a), len(names))
-        key = (pd.Series(obs).map(names).to_numpy(dtype=np.int64) * _PAIR
-               + pd.Series(subj).map(names).to_numpy(dtype=np.int64))
+    for batch in table_batches(path, ["t", "observer", "subject", "err_m"], strings=False):
+        key = codes(batch["observer"], names) * _PAIR + codes(batch["subject"], names)
         thin.add(batch["t"].to_numpy(), batch["err_m"].to_numpy(dtype=float), key)
     who = {k: a for a, k in names.items()}
     return {(who[k // _PAIR], who[k % _PAIR]): rows for k, rows in thin.series().items()}
@@ -723,13 +721,16 @@ def plot_run(run: str | os.PathLike[str], out_dir: str | os.PathLike[str] | None
 
 
 def release_memory() -> None:
-    """Collect garbage and hand the C heap's free pages back to the system (glibc's
-    ``malloc_trim``, where there is one), so that one figure's peak does not stack on the
-    freed but still resident memory of the one before (or of the run)."""
+    """Collect garbage and hand the free pages of arrow's memory pool and of the C heap back to
+    the system (glibc's ``malloc_trim``, where there is one), so that one figure's peak does
+    not stack on the freed but still resident memory of the one before (or of the run)."""
     import ctypes
     import gc
 
+    import pyarrow as pa
+
     gc.collect()
+    pa.default_memory_pool().release_unused()  # arrow's own pool (the tables' writers')
     try:
         ctypes.CDLL(None).malloc_trim(0)
     except (AttributeError, OSError):  # not glibc

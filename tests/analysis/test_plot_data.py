@@ -99,6 +99,16 @@ def test_thinning_batch_after_batch_keeps_what_the_whole_series_keeps(batch):
     np.testing.assert_array_equal(series[2], expected[keys[whole] == 2])
 
 
+def test_codes_number_names_across_batches():
+    names: dict[str, int] = {}
+    # a batch's categories are its own (sorted: a, b): a -> 0, b -> 1
+    assert plot_data.codes(pd.Series(["b", "a", "b"], dtype="category"), names).tolist() \
+        == [1, 0, 1]
+    # the next batch adds c -> 2; a keeps its number; a missing value is -1
+    assert plot_data.codes(pd.Series(["c", "a", None]), names).tolist() == [2, 0, -1]
+    assert names == {"a": 0, "b": 1, "c": 2}
+
+
 def test_whole_times_never_splits_a_time():
     frames = [pd.DataFrame({"t": [0.0, 0.0, 1.0]}), pd.DataFrame({"t": [1.0, 1.0]}),
               pd.DataFrame({"t": [1.0, 2.0, 2.0]}), pd.DataFrame({"t": [3.0]})]
