@@ -249,7 +249,7 @@ class World:
         self.start()
         # the objects alive now (the modules, the built world) moved out of the collector's
         # reach for the run: its full collections then walk only what the run allocates
-        # (about 6 % of paper-fig6's time); given back at the end
+        # (about 7 % of paper-fig6's time); given back at the end
         froze = gc.get_freeze_count() == 0
         if froze:
             gc.freeze()
