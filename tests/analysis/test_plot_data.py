@@ -10,7 +10,6 @@ from __future__ import annotations
 import shutil
 
 import matplotlib
-import matplotlib.figure
 import numpy as np
 import pandas as pd
 import pyarrow as pa
@@ -29,6 +28,7 @@ from acomms_sim.analysis.plot_data import (
 )
 from acomms_sim.analysis.trace_summary import receptions
 from acomms_sim.trace import read
+from tests.analysis.test_plots import Saved  # captures each figure at savefig
 
 matplotlib.use("Agg")
 
@@ -205,20 +205,6 @@ def test_comms_windows_read_in_small_batches_equal_the_whole_trace(fig6_run):
             age = plots.age_of_information(ok["t"].to_numpy(), ok["t_gen"].to_numpy(), grid)
             np.testing.assert_allclose(acc.age_peak(dst, src),
                                        age[1:].reshape(-1, 20).max(axis=1))
-
-
-class Saved:
-    """Captures each figure at savefig, so that a test can read its artists."""
-
-    def __init__(self, monkeypatch):
-        self.figures = []
-        original = matplotlib.figure.Figure.savefig
-
-        def savefig(fig, *args, **kwargs):
-            self.figures.append(fig)
-            return original(fig, *args, **kwargs)
-
-        monkeypatch.setattr(matplotlib.figure.Figure, "savefig", savefig)
 
 
 def _lines(fig):
