@@ -870,29 +870,35 @@ def _propagate_soa(lo: int, hi: int, X: _F64, P: _F64, Q: _F64, substeps: int, d
     for c in range(12):
         for i in range(B):
             X[lo + i, c, 0] = xk[c, i]
-    # P = F P F' + Q: FP = D P (over q in ascending order), then FP D' (the same)
+    # P = F P F' + Q: FP = D P, then FP D' (D' into Ds, free after the stages; the
+    # product into Ps, free after the first)
     for q in range(12):
         for c in range(12):
             for i in range(B):
                 Ps[q, c, i] = P[lo + i, q, c]
+                Ds[q, c, i] = D[c, q, i]
+    _block_product(D, Ps, FP, acc)
+    _block_product(FP, Ds, Ps, acc)
+    for r in range(12):
+        for c in range(12):
+            for i in range(B):
+                P[lo + i, r, c] = Ps[r, c, i] + Q[r, c]
+
+
+@_jit
+def _block_product(A: _F64, M: _F64, out: _F64, acc: _F64) -> None:
+    """out[r, c, i] = sum over q of A[r, q, i] M[q, c, i] (12 x 12 each, for the block's
+    filters i side by side; each sum over q in ascending order, from +0.0)."""
+    B = A.shape[2]
     for r in range(12):
         for c in range(12):
             for i in range(B):
                 acc[i] = 0.0
             for q in range(12):
                 for i in range(B):
-                    acc[i] += D[r, q, i] * Ps[q, c, i]
+                    acc[i] += A[r, q, i] * M[q, c, i]
             for i in range(B):
-                FP[r, c, i] = acc[i]
-    for r in range(12):
-        for c in range(12):
-            for i in range(B):
-                acc[i] = 0.0
-            for q in range(12):
-                for i in range(B):
-                    acc[i] += FP[r, q, i] * D[c, q, i]
-            for i in range(B):
-                P[lo + i, r, c] = acc[i] + Q[r, c]
+                out[r, c, i] = acc[i]
 
 
 
