@@ -20,7 +20,11 @@ import acomms_sim
 from acomms_sim.agent.control import autopilot_step, autopilot_thrust, design_lqr, setpoint
 from acomms_sim.agent.control import compiled as C
 from acomms_sim.agent.dynamics import VehicleParams, advance
-from acomms_sim.agent.estimation.closed_loop import STATE_BOUNDS, closed_loop_step
+from acomms_sim.agent.estimation.closed_loop import (
+    STATE_BOUNDS,
+    closed_loop_step,
+    closed_loop_substeps,
+)
 from acomms_sim.agent.planner import moving_setpoint
 from acomms_sim.scenario.build import build_world
 
@@ -147,12 +151,16 @@ def _estimates(finite_differences: bool) -> list[tuple]:
 def test_a_runs_estimates_do_not_depend_on_which_jacobian():
     ours, spec = _estimates(False), _estimates(True)
     assert len(ours) == len(spec)
-    worst_pos = max(float(np.abs(a[3] - b[3]).max()) for a, b in zip(ours, spec, strict=True))
+    pos = np.array([float(np.abs(a[3] - b[3]).max()) for a, b in zip(ours, spec, strict=True)])
     worst_cov = max(float((np.abs(a[4] - b[4]) / np.abs(b[4]).max()).max())
                     for a, b in zip(ours, spec, strict=True))
-    # measured: 2.6e-6 m and 1.7e-3 (a silent subject's covariance, where a central
-    # difference now and then straddles a thruster's saturation and averages the two sides)
-    assert worst_pos < 1e-4  # m
+    # measured: 1.8e-4 m at worst, for 2.6 s from 14.4 s, where a filter's rate sits at the
+    # edge of Euler's limit and its own step count (1 or 2) differs between the two forms,
+    # their states 1e-6 m apart; 95 % of the samples within 1e-6 m. And 1.7e-3 for the
+    # covariance (a silent subject's, where a central difference now and then straddles a
+    # thruster's saturation and averages the two sides)
+    assert pos.max() < 1e-3  # m
+    assert np.quantile(pos, 0.95) < 1e-5
     assert worst_cov < 1e-2  # relative to the largest covariance entry of the block
 
 
@@ -181,6 +189,41 @@ def test_the_prediction_does_not_depend_on_the_block_a_filter_is_in():
         assert not np.array_equal(Pa, Pm)  # (it did predict)
 
 
+def test_each_filter_is_integrated_in_its_own_step_count():
+    # 40 filters (side by side in one block) near rest, and one of them turning at 0.5 rad/s,
+    # where yaw's quadratic damping makes one Euler step of 0.05 s unstable (lambda h > 1).
+    # By hand, with the bundled vehicle's damping rate constants (D_l + 2 D_q |r|) / I_z: at
+    # rest the stiffest is yaw's, 13.1 /s, below 1 / 0.05 s: one step; turning, 13.1 + 39.3 x
+    # 0.5 = 32.8 /s (the rate slows over the step, so 0.5 rad/s is its largest): ceil(32.8 x
+    # 0.05) = 2 steps. The others' predictions are the same bits with the turning filter in
+    # the call or not: a filter's step count is its own, not the largest of the call
+    rng = np.random.default_rng(6)
+    m, spin = 40, 7
+    x = _states(rng, m, 1.0) * 0.1
+    x[:, 5] = rng.uniform(-np.pi, np.pi, m)
+    x[spin, 11] = 0.5
+    # each set-point where its vehicle is, facing the way it faces (small errors)
+    lead, vel = rng.uniform(0, 1, m), rng.normal(0, 0.02, (m, 3))
+    slot = x[:, :3] - vel * lead[:, None]
+    face = slot + np.stack([np.cos(x[:, 5]), np.sin(x[:, 5]), np.zeros(m)], axis=1)
+    ref = np.zeros((m, 12))
+    C.moving_setpoints(ref, slot, vel, face, lead, x[:, 5].copy())
+    steps = closed_loop_substeps(x, ref, P, G, 0.05, LAW.ff_map, "euler")
+    assert steps[spin] == 2 and (np.delete(steps, spin) == 1).all()
+    Pm = np.repeat(np.diag(rng.uniform(0.01, 0.3, 12))[None], m, 0)
+    Q = np.eye(12) * 1e-3
+    Xa, Pa = x[:, :, None].copy(), Pm.copy()
+    C.closed_loop_predict(Xa, Pa, Q, slot, vel, face, lead, 0.05, LAW, STATE_BOUNDS)
+    keep = np.delete(np.arange(m), spin)
+    Xb, Pb = x[keep, :, None].copy(), Pm[keep].copy()
+    C.closed_loop_predict(Xb, Pb, Q, slot[keep], vel[keep], face[keep], lead[keep], 0.05, LAW,
+                          STATE_BOUNDS)
+    assert np.array_equal(Xa[keep], Xb) and np.array_equal(Pa[keep], Pb)
+    # and the spinning filter's prediction is the numpy form's in its own count
+    x_next, _ = closed_loop_step(x, ref, P, G, 0.05, LAW.ff_map)
+    assert np.allclose(Xa[:, :, 0], x_next, rtol=0, atol=1e-12)
+
+
 def test_one_filter_at_a_time_and_side_by_side_are_the_same_bits():
     # the propagation of 40 prepared filters: one block side by side, two blocks of 20, and
     # blocks of 8 (fewer than SOA_MIN: one filter at a time)
@@ -195,15 +238,18 @@ def test_one_filter_at_a_time_and_side_by_side_are_the_same_bits():
     split, ff_map, drag, allocation, minv, tw, tr, ga, rate, limits = C.kernel_args(LAW)
     xc, mask, k1 = np.empty((m, 12)), np.empty((m, 12)), np.empty((m, 12))
     b, db = np.empty((m, 6)), np.empty((m, 6, 12))
+    steps, fac = np.empty(m, dtype=np.int64), np.empty((m, 20))
     C._prepare(0, m, X, ref, 0.05, STATE_BOUNDS, split, ff_map, drag, allocation, minv,
-               C._ml(minv, allocation), tw, tr, ga, rate, limits, xc, mask, b, db, k1)
+               C._ml(minv, allocation), tw, tr, ga, rate, limits, xc, mask, b, db, k1, 1.0,
+               steps, fac)
     assert 8 < C.SOA_MIN <= 20
     for rk4, substeps in ((False, 1), (False, 3), (True, 2)):
         out = []
         for block in (40, 20, 8):
             Xo, Po = X.copy(), Pm.copy()
-            C._propagate_blocks(Xo, Po, Q, substeps, 0.05, rk4, C._FACTOR_STATE, tw, tr, ga,
-                                xc, mask, b, db, k1, block)
+            C._propagate_blocks(Xo, Po, Q, np.full(m, substeps), 0.05, rk4, C._FACTOR_STATE,
+                                tw, tr, ga, xc, mask, b, db, k1, fac, block,
+                                *C.patterns(LAW, rk4))
             out.append((Xo, Po))
         for Xo, Po in out[1:]:
             assert np.array_equal(Xo, out[0][0]) and np.array_equal(Po, out[0][1])

@@ -45,7 +45,8 @@ from acomms_sim.agent.dynamics.params import VehicleParams
 from acomms_sim.agent.dynamics.rigid_body import polynomial_form
 
 __all__ = ["LawConstants", "advance_plant", "closed_loop_predict", "kernel_args",
-           "law_constants", "moving_setpoints", "plant_step", "predict_closed_loop", "warm_up"]
+           "law_constants", "moving_setpoints", "patterns", "plant_step", "predict_closed_loop",
+           "warm_up"]
 
 _F64 = NDArray[np.float64]
 
@@ -170,6 +171,13 @@ def _rhs(x: _F64, b: _F64, term_weight: _F64, term_row: NDArray[np.int64],
          gathers: NDArray[np.int64], f: _F64, out: _F64) -> None:
     """out = rhs(x) for the input rates b (6,): the polynomial form plus [0; b]."""
     _factors(x, f)
+    _rhs_from(b, term_weight, term_row, gathers, f, out)
+
+
+@_jit
+def _rhs_from(b: _F64, term_weight: _F64, term_row: NDArray[np.int64],
+              gathers: NDArray[np.int64], f: _F64, out: _F64) -> None:
+    """``_rhs`` with the state's factors ``f`` (``_factors``) already computed."""
     for i in range(12):
         out[i] = 0.0
     for t in range(term_weight.shape[0]):
@@ -187,6 +195,14 @@ def _rhs_jacobian(x: _F64, term_weight: _F64, term_row: NDArray[np.int64],
                   df: _F64, J: _F64) -> None:
     """J (12, 12) = d rhs / dx at fixed input (each factor is a function of one state)."""
     _factors(x, f)
+    _rhs_jacobian_from(x, term_weight, term_row, gathers, factor_state, f, df, J)
+
+
+@_jit
+def _rhs_jacobian_from(x: _F64, term_weight: _F64, term_row: NDArray[np.int64],
+                       gathers: NDArray[np.int64], factor_state: NDArray[np.int64], f: _F64,
+                       df: _F64, J: _F64) -> None:
+    """``_rhs_jacobian`` with the state's factors ``f`` (``_factors``) already computed."""
     for j in range(3):
         df[j] = -f[3 + j]
         df[3 + j] = f[j]
@@ -215,15 +231,21 @@ def _rhs_jacobian(x: _F64, term_weight: _F64, term_row: NDArray[np.int64],
 def _thrust(x: _F64, ref: _F64, ff: _F64, split: _F64, limits: _F64, z: _F64,
             parts: _F64, out: _F64) -> float:
     """The delivered thrust (m,) of the law at x; returns the saturation factor alpha."""
+    return _thrust_cs(x, ref, ff, split, limits, z, parts, out, math.cos(x[3]), math.sin(x[3]),
+                      math.cos(x[4]), math.sin(x[4]), math.cos(x[5]), math.sin(x[5]))
+
+
+@_jit
+def _thrust_cs(x: _F64, ref: _F64, ff: _F64, split: _F64, limits: _F64, z: _F64,
+               parts: _F64, out: _F64, cf: float, sf: float, ct: float, st: float, cp: float,
+               sp: float) -> float:
+    """``_thrust`` with the cosines and sines of roll, pitch and yaw given."""
     m = out.shape[0]
-    ct, st = math.cos(x[4]), math.sin(x[4])
-    cf, sf = math.cos(x[3]), math.sin(x[3])
     z[0] = -st
     z[1] = ct * sf
     z[2] = ct * cf
     for j in range(12):
         z[3 + j] = x[j] - ref[j]
-    cp, sp = math.cos(x[5]), math.sin(x[5])
     e0, e1 = z[3], z[4]
     z[3] = cp * e0 + sp * e1
     z[4] = cp * e1 - sp * e0
@@ -257,13 +279,13 @@ def _thrust(x: _F64, ref: _F64, ff: _F64, split: _F64, limits: _F64, z: _F64,
 
 @_jit
 def _thrust_jacobian(x: _F64, ref: _F64, ff: _F64, split: _F64, limits: _F64, z: _F64,
-                     parts: _F64, thrust: _F64, dz: _F64, dparts: _F64, dthrust: _F64) -> None:
-    """thrust (m,) as ``_thrust`` and its Jacobian dthrust (m, 12) in x."""
+                     parts: _F64, thrust: _F64, dz: _F64, dparts: _F64, dthrust: _F64,
+                     f: _F64) -> None:
+    """thrust (m,) as ``_thrust`` and its Jacobian dthrust (m, 12) in x, given x's factors
+    ``f`` (``_factors``: the cosines and sines of the angles)."""
     m = thrust.shape[0]
-    alpha = _thrust(x, ref, ff, split, limits, z, parts, thrust)
-    ct, st = math.cos(x[4]), math.sin(x[4])
-    cf, sf = math.cos(x[3]), math.sin(x[3])
-    cp, sp = math.cos(x[5]), math.sin(x[5])
+    cf, ct, cp, sf, st, sp = f[0], f[1], f[2], f[3], f[4], f[5]
+    alpha = _thrust_cs(x, ref, ff, split, limits, z, parts, thrust, cf, sf, ct, st, cp, sp)
     for r in range(15):
         for k in range(12):
             dz[r, k] = 0.0
@@ -462,15 +484,17 @@ def _prepare(lo: int, hi: int, X: _F64, ref: _F64, dt: float, bounds: _F64, spli
              ff_map: _F64, drag: _F64, allocation: _F64, minv: _F64, ML: _F64,
              term_weight: _F64, term_row: NDArray[np.int64], gathers: NDArray[np.int64],
              rate: _F64, limits: _F64, xc: _F64, mask: _F64, b: _F64, db: _F64,
-             k1: _F64) -> float:
+             k1: _F64, limit: float, steps: NDArray[np.int64], fac: _F64) -> float:
     """Filters lo..hi-1 at the start of the step: the clipped state ``xc`` and the clip's
     derivative ``mask``, the input rates ``b`` and their Jacobian ``db``, the first slope
-    ``k1``; returns their largest damping rate constant."""
+    ``k1``, the factors ``fac`` (M, 20) of ``xc`` (``_factors``), and each filter's step
+    count ``steps`` (its largest damping rate constant times the step within ``limit``, as
+    ``integrators.auto_substeps``); returns their largest damping rate constant."""
     m = split.shape[1] // 2
     z, parts, thrust, tau = np.empty(15), np.empty(2 * m), np.empty(m), np.empty(6)
     dz, dparts = np.empty((15, 12)), np.empty((2 * m, 12))
     dthrust = np.empty((m, 12))
-    f, ff, row = np.empty(20), np.empty(m), np.empty(12)
+    ff, row = np.empty(m), np.empty(12)
     worst = 0.0
     for i in range(lo, hi):
         for c in range(12):
@@ -479,8 +503,9 @@ def _prepare(lo: int, hi: int, X: _F64, ref: _F64, dt: float, bounds: _F64, spli
             # the projection's derivative (a central difference at the bound gives 1/2)
             mask[i, c] = 1.0 if abs(v) < lim else (0.5 if abs(v) == lim else 0.0)
         _feedforward(ref[i], ff_map, drag, ff)
+        _factors(xc[i], fac[i])  # the angles' cosines and sines, once for the law and rhs
         _thrust_jacobian(xc[i], ref[i], ff, split, limits, z, parts, thrust, dz, dparts,
-                         dthrust)
+                         dthrust, fac[i])
         _input_rates(thrust, allocation, minv, tau, b[i])
         # d b / d x = M^-1 L d thrust / d x, then the projection: each element summed over
         # j in ascending order, the loop over k innermost (the same bits as the plain loop)
@@ -493,8 +518,10 @@ def _prepare(lo: int, hi: int, X: _F64, ref: _F64, dt: float, bounds: _F64, spli
                     row[k] += mlj * dthrust[j, k]
             for k in range(12):
                 db[i, r, k] = row[k] * mask[i, k]
-        _rhs(xc[i], b[i], term_weight, term_row, gathers, f, k1[i])
-        worst = max(worst, _rate(xc[i], k1[i], dt, rate))
+        _rhs_from(b[i], term_weight, term_row, gathers, fac[i], k1[i])
+        own = _rate(xc[i], k1[i], dt, rate)
+        steps[i] = _steps(own, dt, limit)
+        worst = max(worst, own)
     return worst
 
 
@@ -513,7 +540,9 @@ def _ml(minv: _F64, allocation: _F64) -> _F64:
 @_jit
 def predict_closed_loop(X: _F64, P: _F64, Q: _F64, slot: _F64, vel: _F64, face: _F64,
                         lead: _F64, dt: float, rk4: bool, bounds: _F64,
-                        factor_state: NDArray[np.int64], split: _F64, ff_map: _F64,
+                        factor_state: NDArray[np.int64], jcols: NDArray[np.int64],
+                        jcount: NDArray[np.int64], pcols: NDArray[np.int64],
+                        pcount: NDArray[np.int64], split: _F64, ff_map: _F64,
                         drag: _F64, allocation: _F64, minv: _F64, term_weight: _F64,
                         term_row: NDArray[np.int64], gathers: NDArray[np.int64], rate: _F64,
                         limits: _F64) -> None:
@@ -521,54 +550,131 @@ def predict_closed_loop(X: _F64, P: _F64, Q: _F64, slot: _F64, vel: _F64, face: 
 
     Each filter's subject is steered to the set-point its observer planned (``slot``, ``vel``,
     ``face`` (M, 3) carried ``lead`` (M,) s), ``x = f(x)`` and ``P = F P F' + Q`` with the Jacobian
-    ``F`` of ``f`` in closed form. The step count is automatic, the largest over all filters.
+    ``F`` of ``f`` in closed form. Each filter's step count is its own, automatic (from its
+    largest damping rate constant, as ``integrators.auto_substeps``): a filter's prediction
+    does not depend on the others in the call.
     """
     M = X.shape[0]
     ref, xc, mask = np.zeros((M, 12)), np.empty((M, 12)), np.empty((M, 12))
     b, db, k1 = np.empty((M, 6)), np.empty((M, 6, 12)), np.empty((M, 12))
-    psi = np.empty(M)
+    psi, steps, fac = np.empty(M), np.empty(M, dtype=np.int64), np.empty((M, 20))
     for i in range(M):
         psi[i] = X[i, 5, 0]
     moving_setpoints(ref, slot, vel, face, lead, psi)
-    worst = _prepare(0, M, X, ref, dt, bounds, split, ff_map, drag, allocation, minv,
-                     _ml(minv, allocation), term_weight, term_row, gathers, rate, limits, xc,
-                     mask, b, db, k1)
-    substeps = _steps(worst, dt, MAX_STABLE_LAMBDA_H if rk4 else MAX_EULER_LAMBDA_H)
-    _propagate_blocks(X, P, Q, substeps, dt, rk4, factor_state, term_weight, term_row,
-                      gathers, xc, mask, b, db, k1, SOA_BLOCK)
+    _prepare(0, M, X, ref, dt, bounds, split, ff_map, drag, allocation, minv,
+             _ml(minv, allocation), term_weight, term_row, gathers, rate, limits, xc, mask, b,
+             db, k1, MAX_STABLE_LAMBDA_H if rk4 else MAX_EULER_LAMBDA_H, steps, fac)
+    _propagate_blocks(X, P, Q, steps, dt, rk4, factor_state, term_weight, term_row,
+                      gathers, xc, mask, b, db, k1, fac, SOA_BLOCK, jcols, jcount, pcols,
+                      pcount)
 
 
 @_jit
-def _propagate_blocks(X: _F64, P: _F64, Q: _F64, substeps: int, dt: float, rk4: bool,
-                      factor_state: NDArray[np.int64], term_weight: _F64,
+def _propagate_blocks(X: _F64, P: _F64, Q: _F64, steps: NDArray[np.int64], dt: float,
+                      rk4: bool, factor_state: NDArray[np.int64], term_weight: _F64,
                       term_row: NDArray[np.int64], gathers: NDArray[np.int64], xc: _F64,
-                      mask: _F64, b: _F64, db: _F64, k1: _F64, block: int) -> None:
-    """Every filter over the step: in blocks of ``block`` side by side (``_propagate_soa``),
-    a block of fewer than ``SOA_MIN`` one filter at a time (``_propagate``)."""
+                      mask: _F64, b: _F64, db: _F64, k1: _F64, fac: _F64,
+                      block: int, cols: NDArray[np.int64], count: NDArray[np.int64],
+                      pcols: NDArray[np.int64], pcount: NDArray[np.int64]) -> None:
+    """Every filter over the step, each with its own step count ``steps`` (M,): the filters
+    of one count (ascending rows) in blocks of ``block`` side by side (``_propagate_soa``),
+    a block of fewer than ``SOA_MIN`` one filter at a time (``_propagate``). ``cols``,
+    ``count``: the Jacobian's pattern (``_jacobian_pattern``); ``pcols[n - 1]``,
+    ``pcount[n - 1]``: the flow's over n steps (``_flow_pattern``), the last for any more."""
     M = X.shape[0]
-    if M < SOA_MIN:
-        _propagate(0, M, X, P, Q, substeps, dt, rk4, factor_state, term_weight, term_row,
-                   gathers, xc, mask, b, db, k1)
-        return
-    cols, count = _jacobian_pattern(term_row, gathers, factor_state)
-    work = np.empty(SOA_WORK * min(M, block))
-    for lo in range(0, M, block):
-        hi = min(lo + block, M)
-        if hi - lo < SOA_MIN:
-            _propagate(lo, hi, X, P, Q, substeps, dt, rk4, factor_state, term_weight,
-                       term_row, gathers, xc, mask, b, db, k1)
-        else:
-            _propagate_soa(lo, hi, X, P, Q, substeps, dt, rk4, factor_state, term_weight,
-                           term_row, gathers, xc, mask, b, db, k1, cols, count, work)
+    work = np.empty(SOA_WORK * min(M, block)) if M >= SOA_MIN else np.empty(0)
+    order = np.argsort(steps, kind="mergesort")  # by count; stable: ascending rows in each
+    start = 0
+    while start < M:
+        n = steps[order[start]]
+        end = start
+        while end < M and steps[order[end]] == n:
+            end += 1
+        level = min(n, pcols.shape[0]) - 1
+        dcols, dcount = pcols[level], pcount[level]
+        for lo in range(start, end, block):
+            hi = min(lo + block, end)
+            rows = order[lo:hi]
+            if hi - lo < SOA_MIN:
+                _propagate(rows, X, P, Q, n, dt, rk4, factor_state, term_weight, term_row,
+                           gathers, xc, mask, b, db, k1, fac, dcols, dcount)
+            else:
+                _propagate_soa(rows, X, P, Q, n, dt, rk4, factor_state, term_weight,
+                               term_row, gathers, xc, mask, b, db, k1, fac, cols, count,
+                               dcols, dcount, work)
+        start = end
 
 
 @_jit
-def _propagate(lo: int, hi: int, X: _F64, P: _F64, Q: _F64, substeps: int, dt: float,
+def _flow_pattern(cols: NDArray[np.int64], count: NDArray[np.int64], substeps: int,
+                  rk4: bool) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Where the flow's Jacobian ``D`` over ``substeps`` steps can be non-zero (for row r,
+    ``dcols[r, :dcount[r]]`` ascending; every other entry is 0.0 for every state): from the
+    identity, each stage adds the pattern of ``J Ds`` (J's, ``_jacobian_pattern``) and, on
+    the velocity rows, every column (the input rates' Jacobian)."""
+    S = np.eye(12, dtype=np.bool_)
+    K = np.zeros((12, 12), dtype=np.bool_)
+    stage = np.zeros((12, 12), dtype=np.bool_)
+    nst = 4 if rk4 else 1
+    for _ in range(substeps):
+        total = S.copy()
+        for s in range(nst):
+            for r in range(12):  # the stage's state: S, plus the previous slope
+                for k in range(12):
+                    stage[r, k] = S[r, k] or (s > 0 and K[r, k])
+            for r in range(12):  # its slope: J stage (+ the input rates' Jacobian)
+                for k in range(12):
+                    hit = r >= 6
+                    for e in range(count[r]):
+                        if stage[cols[r, e], k]:
+                            hit = True
+                    K[r, k] = hit
+                    if hit:
+                        total[r, k] = True
+        S = total
+    dcols = np.zeros((12, 12), dtype=np.int64)
+    dcount = np.zeros(12, dtype=np.int64)
+    for r in range(12):
+        for q in range(12):
+            if S[r, q]:
+                dcols[r, dcount[r]] = q
+                dcount[r] += 1
+    return dcols, dcount
+
+
+@_jit
+def _covariance_aos(D: _F64, P: _F64, i: int, Q: _F64, dcols: NDArray[np.int64],
+                    dcount: NDArray[np.int64], FP: _F64, row: _F64) -> None:
+    """P[i] = D P[i] D' + Q for one filter, in place: ``_block_covariance``'s arithmetic."""
+    for r in range(12):
+        for c in range(12):
+            row[c] = 0.0
+        for e in range(dcount[r]):
+            q = dcols[r, e]
+            d = D[r, q]
+            for c in range(12):
+                row[c] += d * P[i, q, c]
+        for c in range(12):
+            FP[r, c] = row[c]
+    for r in range(12):
+        for c in range(r, 12):
+            acc = 0.0
+            for e in range(dcount[c]):
+                q = dcols[c, e]
+                acc += FP[r, q] * D[c, q]
+            P[i, r, c] = acc + Q[r, c]
+            P[i, c, r] = acc + Q[c, r]
+
+
+@_jit
+def _propagate(rows: NDArray[np.int64], X: _F64, P: _F64, Q: _F64, substeps: int, dt: float,
                rk4: bool, factor_state: NDArray[np.int64], term_weight: _F64,
                term_row: NDArray[np.int64], gathers: NDArray[np.int64], xc: _F64,
-               mask: _F64, b: _F64, db: _F64, k1: _F64) -> None:
+               mask: _F64, b: _F64, db: _F64, k1: _F64, fac: _F64, dcols: NDArray[np.int64],
+               dcount: NDArray[np.int64]) -> None:
     """``_propagate_soa`` one filter at a time (the same arithmetic, so the same bits: for a few
-    filters, where the block's loops would be too short to pay for themselves)."""
+    filters, where the block's loops would be too short to pay for themselves): filters
+    ``rows``, all of ``substeps`` steps."""
     f, df = np.empty(20), np.empty(20)
     h = dt / substeps
     half, sixth = 0.5 * h, h / 6.0
@@ -579,9 +685,8 @@ def _propagate(lo: int, hi: int, X: _F64, P: _F64, Q: _F64, substeps: int, dt: f
     xk, xs = np.empty(12), np.empty(12)
     kv = np.empty((4, 12))
     FP = np.empty((12, 12))
-    DT = np.empty((12, 12))
     row = np.empty(12)
-    for i in range(lo, hi):
+    for i in rows:
         for r in range(12):
             xk[r] = xc[i, r]
             for c in range(12):
@@ -600,12 +705,15 @@ def _propagate(lo: int, hi: int, X: _F64, P: _F64, Q: _F64, substeps: int, dt: f
                         xs[c] = xk[c] + w * kv[s - 1, c]
                         for k in range(12):
                             Ds[c, k] = D[c, k] + w * dk[s - 1, c, k]
-                if step == 0 and s == 0:  # the slope at the start: _prepare's k1
+                if step == 0 and s == 0:  # the slope and factors at the start: _prepare's
                     for c in range(12):
                         kv[0, c] = k1[i, c]
+                    _rhs_jacobian_from(xs, term_weight, term_row, gathers, factor_state,
+                                       fac[i], df, J)
                 else:
                     _rhs(xs, b[i], term_weight, term_row, gathers, f, kv[s])
-                _rhs_jacobian(xs, term_weight, term_row, gathers, factor_state, f, df, J)
+                    _rhs_jacobian_from(xs, term_weight, term_row, gathers, factor_state, f,
+                                       df, J)
                 # dk = J Ds (+ [0; db]): each element summed over q in ascending order as
                 # the plain triple loop, but with the loop over k innermost (independent
                 # sums: the compiler keeps them in vector registers) and J's zeros skipped
@@ -636,28 +744,8 @@ def _propagate(lo: int, hi: int, X: _F64, P: _F64, Q: _F64, substeps: int, dt: f
                         D[c, k] = D[c, k] + h * dk[0, c, k]
         for c in range(12):
             X[i, c, 0] = xk[c]
-        # P = F P F' + Q, each element summed over q in ascending order as the plain
-        # triple loops, the loop over columns innermost (see dk above): the same bits
-        for r in range(12):
-            for c in range(12):
-                row[c] = 0.0
-            for q in range(12):
-                d = D[r, q]
-                for c in range(12):
-                    row[c] += d * P[i, q, c]
-            for c in range(12):
-                FP[r, c] = row[c]
-            for c in range(12):
-                DT[r, c] = D[c, r]
-        for r in range(12):
-            for c in range(12):
-                row[c] = 0.0
-            for q in range(12):
-                fq = FP[r, q]
-                for c in range(12):
-                    row[c] += fq * DT[q, c]
-            for c in range(12):
-                P[i, r, c] = row[c] + Q[r, c]
+        # P = F P F' + Q: over D's possible non-zeros only, the upper triangle mirrored
+        _covariance_aos(D, P, i, Q, dcols, dcount, FP, row)
 
 
 SOA_BLOCK = 64
@@ -692,12 +780,14 @@ def _jacobian_pattern(term_row: NDArray[np.int64], gathers: NDArray[np.int64],
 
 
 @_jit
-def _propagate_soa(lo: int, hi: int, X: _F64, P: _F64, Q: _F64, substeps: int, dt: float,
+def _propagate_soa(rows: NDArray[np.int64], X: _F64, P: _F64, Q: _F64, substeps: int,
+                   dt: float,
                    rk4: bool, factor_state: NDArray[np.int64], term_weight: _F64,
                    term_row: NDArray[np.int64], gathers: NDArray[np.int64], xc: _F64,
-                   mask: _F64, b: _F64, db: _F64, k1: _F64, cols: NDArray[np.int64],
-                   count: NDArray[np.int64], work: _F64) -> None:
-    """Filters lo..hi-1 (at most ``SOA_BLOCK``) over the step (``substeps`` steps, Euler or
+                   mask: _F64, b: _F64, db: _F64, k1: _F64, fac: _F64,
+                   cols: NDArray[np.int64], count: NDArray[np.int64], dcols: NDArray[np.int64],
+                   dcount: NDArray[np.int64], work: _F64) -> None:
+    """Filters ``rows`` (at most ``SOA_BLOCK``) over the step (``substeps`` steps, Euler or
     RK4): ``x = f(x)`` with the flow's Jacobian ``F`` propagated alongside (``dF = J F + [0;
     db]`` at every stage), then ``P = F P F' + Q``, in place.
 
@@ -707,7 +797,7 @@ def _propagate_soa(lo: int, hi: int, X: _F64, P: _F64, Q: _F64, substeps: int, d
     same order (each sum over its index in ascending order; the Jacobian's products over its
     possible non-zeros only, ``_jacobian_pattern``, the others adding exact zeros), so the
     results do not depend on the block (tests/agent/test_compiled.py)."""
-    B = hi - lo
+    B = rows.shape[0]
     T = term_weight.shape[0]
     h = dt / substeps
     half, sixth = 0.5 * h, h / 6.0
@@ -744,15 +834,15 @@ def _propagate_soa(lo: int, hi: int, X: _F64, P: _F64, Q: _F64, substeps: int, d
     acc = work[o:o + B]
     for i in range(B):
         for r in range(12):
-            xk[r, i] = xc[lo + i, r]
+            xk[r, i] = xc[rows[i], r]
         for r in range(6):
-            bs[r, i] = b[lo + i, r]
+            bs[r, i] = b[rows[i], r]
             for k in range(12):
-                dbs[r, k, i] = db[lo + i, r, k]
+                dbs[r, k, i] = db[rows[i], r, k]
     for r in range(12):
         for c in range(12):
             for i in range(B):
-                D[r, c, i] = mask[lo + i, c] if r == c else 0.0
+                D[r, c, i] = mask[rows[i], c] if r == c else 0.0
     nst = 4 if rk4 else 1
     for step in range(substeps):
         for s in range(nst):
@@ -771,23 +861,28 @@ def _propagate_soa(lo: int, hi: int, X: _F64, P: _F64, Q: _F64, substeps: int, d
                     for k in range(12):
                         for i in range(B):
                             Ds[c, k, i] = D[c, k, i] + w * dk[s - 1, c, k, i]
-            # the factors (_factors) of every filter's stage state
-            for j in range(3):
+            # the factors (_factors) of every filter's stage state (at the start: _prepare's)
+            if step == 0 and s == 0:
+                for j in range(20):
+                    for i in range(B):
+                        f[j, i] = fac[rows[i], j]
+            else:
+                for j in range(3):
+                    for i in range(B):
+                        f[j, i] = math.cos(xs[3 + j, i])
+                        f[3 + j, i] = math.sin(xs[3 + j, i])
                 for i in range(B):
-                    f[j, i] = math.cos(xs[3 + j, i])
-                    f[3 + j, i] = math.sin(xs[3 + j, i])
-            for i in range(B):
-                f[6, i] = 1.0 / f[1, i]
-            for j in range(6):
+                    f[6, i] = 1.0 / f[1, i]
+                for j in range(6):
+                    for i in range(B):
+                        f[7 + j, i] = xs[6 + j, i]
+                        f[13 + j, i] = abs(xs[6 + j, i])
                 for i in range(B):
-                    f[7 + j, i] = xs[6 + j, i]
-                    f[13 + j, i] = abs(xs[6 + j, i])
-            for i in range(B):
-                f[19, i] = 1.0
+                    f[19, i] = 1.0
             if step == 0 and s == 0:  # the slope at the start: _prepare's k1
                 for c in range(12):
                     for i in range(B):
-                        kv[0, c, i] = k1[lo + i, c]
+                        kv[0, c, i] = k1[rows[i], c]
             else:  # _rhs
                 for c in range(12):
                     for i in range(B):
@@ -869,37 +964,49 @@ def _propagate_soa(lo: int, hi: int, X: _F64, P: _F64, Q: _F64, substeps: int, d
                         D[c, k, i] = D[c, k, i] + h * dk[0, c, k, i]
     for c in range(12):
         for i in range(B):
-            X[lo + i, c, 0] = xk[c, i]
-    # P = F P F' + Q: FP = D P, then FP D' (D' into Ds, free after the stages; the
-    # product into Ps, free after the first)
+            X[rows[i], c, 0] = xk[c, i]
+    # P = F P F' + Q over D's possible non-zeros (``_flow_pattern``), the upper triangle
+    # mirrored: exactly symmetric
     for q in range(12):
         for c in range(12):
             for i in range(B):
-                Ps[q, c, i] = P[lo + i, q, c]
-                Ds[q, c, i] = D[c, q, i]
-    _block_product(D, Ps, FP, acc)
-    _block_product(FP, Ds, Ps, acc)
+                Ps[q, c, i] = P[rows[i], q, c]
+    _block_covariance(D, Ps, FP, acc, dcols, dcount)
     for r in range(12):
         for c in range(12):
             for i in range(B):
-                P[lo + i, r, c] = Ps[r, c, i] + Q[r, c]
+                P[rows[i], r, c] = Ps[r, c, i] + Q[r, c]
 
 
 @_jit
-def _block_product(A: _F64, M: _F64, out: _F64, acc: _F64) -> None:
-    """out[r, c, i] = sum over q of A[r, q, i] M[q, c, i] (12 x 12 each, for the block's
-    filters i side by side; each sum over q in ascending order, from +0.0)."""
-    B = A.shape[2]
+def _block_covariance(D: _F64, P: _F64, FP: _F64, acc: _F64, dcols: NDArray[np.int64],
+                      dcount: NDArray[np.int64]) -> None:
+    """P <- D P D' for the block's filters side by side (12 x 12 x B each), in place: first
+    FP = D P, then the upper triangle of FP D', mirrored. Each sum over q ascending from +0.0
+    and over D's possible non-zeros only (``dcols``, ``dcount``: the others add exact zeros,
+    which leave a sum from +0.0 unchanged)."""
+    B = D.shape[2]
     for r in range(12):
         for c in range(12):
             for i in range(B):
                 acc[i] = 0.0
-            for q in range(12):
+            for e in range(dcount[r]):
+                q = dcols[r, e]
                 for i in range(B):
-                    acc[i] += A[r, q, i] * M[q, c, i]
+                    acc[i] += D[r, q, i] * P[q, c, i]
             for i in range(B):
-                out[r, c, i] = acc[i]
-
+                FP[r, c, i] = acc[i]
+    for r in range(12):
+        for c in range(r, 12):
+            for i in range(B):
+                acc[i] = 0.0
+            for e in range(dcount[c]):
+                q = dcols[c, e]
+                for i in range(B):
+                    acc[i] += FP[r, q, i] * D[c, q, i]
+            for i in range(B):
+                P[r, c, i] = acc[i]
+                P[c, r, i] = acc[i]
 
 
 def plant_step(x: _F64, ref: _F64, c: LawConstants, dt: float, substeps: int | None,
@@ -926,7 +1033,29 @@ def closed_loop_predict(X: _F64, P: _F64, Q: _F64, slot: _F64, vel: _F64, face: 
     leads = (np.full(len(X), lead) if isinstance(lead, float | int)
              else np.asarray(lead, dtype=np.float64))
     predict_closed_loop(X, P, Q, slot, vel, face, leads, float(dt), rk4, bounds,
-                        _FACTOR_STATE, *_args(c))
+                        _FACTOR_STATE, *patterns(c, rk4), *_args(c))
+
+
+_PATTERNS: dict[tuple[LawConstants, bool], tuple[NDArray[np.int64], ...]] = {}
+
+
+def patterns(c: LawConstants, rk4: bool) -> tuple[NDArray[np.int64], ...]:
+    """The Jacobian's pattern and the flow's for 1, 2, ... steps (``_jacobian_pattern``,
+    ``_flow_pattern``), up to the count from which it no longer grows (it only grows: the
+    last level holds for any more steps); computed once per law and method."""
+    key = (c, bool(rk4))
+    found = _PATTERNS.get(key)
+    if found is None:
+        cols, count = _jacobian_pattern(c.term_row, c.gathers, _FACTOR_STATE)
+        levels = [_flow_pattern(cols, count, 1, rk4)]
+        while len(levels) < 12:  # a 12 x 12 pattern that grows fills in within 12 levels
+            nxt = _flow_pattern(cols, count, len(levels) + 1, rk4)
+            if np.array_equal(nxt[1], levels[-1][1]):
+                break
+            levels.append(nxt)
+        found = _PATTERNS[key] = (cols, count, np.stack([lv[0] for lv in levels]),
+                                  np.stack([lv[1] for lv in levels]))
+    return found
 
 
 _NO_FF = np.zeros((1, 1))

@@ -47,7 +47,7 @@ from acomms_sim.agent.dynamics.rigid_body import (
 )
 
 __all__ = ["MAX_EULER_LAMBDA_H", "MAX_STABLE_LAMBDA_H", "METHODS", "advance", "auto_substeps",
-           "body_forces", "rk4_step"]
+           "body_forces", "rk4_step", "substeps_each"]
 
 MAX_STABLE_LAMBDA_H = 2.0
 """Largest lambda h ``auto_substeps`` allows (RK4's real-axis stability limit is 2.785)."""
@@ -99,6 +99,19 @@ def _substeps_t(xt: NDArray[np.float64], xdot: NDArray[np.float64], dt: float,
     speed = np.maximum(np.abs(nu), np.abs(nu + dt * xdot[6:12]))
     rate = float((form.rate_linear + form.rate_quadratic * speed).max())
     return max(1, math.ceil(rate * dt / limit))
+
+
+def substeps_each(xt: NDArray[np.float64], xdot: NDArray[np.float64], dt: float,
+                  form: PolynomialForm, limit: float = MAX_STABLE_LAMBDA_H
+                  ) -> NDArray[np.int64]:
+    """``auto_substeps``' count for each state on its own: states ``xt`` (12, n) with their
+    slopes ``xdot`` (12, n) at the start of the period; ``limit`` the largest stable
+    lambda h (``MAX_STABLE_LAMBDA_H`` for RK4, ``MAX_EULER_LAMBDA_H`` for Euler). Returns
+    (n,) counts, each at least 1."""
+    nu = xt[6:12]
+    speed = np.maximum(np.abs(nu), np.abs(nu + dt * xdot[6:12]))
+    rate = (form.rate_linear + form.rate_quadratic * speed).max(axis=0)
+    return np.maximum(1, np.ceil(rate * dt / limit)).astype(np.int64)
 
 
 def rk4_step(x: ArrayLike, tau: ArrayLike, h: float, params: VehicleParams) -> NDArray[np.float64]:

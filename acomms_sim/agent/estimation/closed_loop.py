@@ -14,7 +14,9 @@ with ``r`` that agent's slot, moving with the target's estimated velocity. Here 
 one batched call), so the covariance follows the nonlinear closed loop, saturation included:
 the readable specification. The fleet runs the compiled form of the same step
 (``control.compiled.predict_closed_loop``), whose Jacobian is in closed form; the tests check
-the two agree (``tests/agent/test_compiled.py``).
+the two agree (``tests/agent/test_compiled.py``). Each filter is integrated in its own step
+count (``closed_loop_substeps``: ``integrators.auto_substeps`` for its state alone), so a
+filter's prediction does not depend on which other filters share the call.
 """
 
 from __future__ import annotations
@@ -24,15 +26,24 @@ from numpy.typing import NDArray
 
 from acomms_sim.agent.control.autopilot import (
     autopilot_step,
+    autopilot_thrust,
     feedforward_thrust,
     force_to_thrust,
 )
 from acomms_sim.agent.control.lqr import LQRGains
+from acomms_sim.agent.dynamics.integrators import (
+    MAX_EULER_LAMBDA_H,
+    MAX_STABLE_LAMBDA_H,
+    body_forces,
+    substeps_each,
+)
 from acomms_sim.agent.dynamics.params import VehicleParams
+from acomms_sim.agent.dynamics.rigid_body import input_rates, polynomial_form, rhs_poly
 
 # ``feedforward_thrust`` and ``force_to_thrust`` live in ``control.autopilot``; they are
 # re-exported here because this was their home before.
-__all__ = ["STATE_BOUNDS", "closed_loop_f", "closed_loop_step", "constrain",
+__all__ = ["STATE_BOUNDS", "closed_loop_f", "closed_loop_step", "closed_loop_substeps",
+           "constrain",
            "delayed_position_H12", "delayed_position_h12", "feedforward_thrust",
            "force_to_thrust"]
 
@@ -51,14 +62,31 @@ def constrain(x: NDArray[np.float64]) -> NDArray[np.float64]:
 
 def closed_loop_f(x: NDArray[np.float64], ref: NDArray[np.float64], params: VehicleParams,
                   gains: LQRGains, dt: float, force_map: NDArray[np.float64],
-                  method: str = "euler") -> NDArray[np.float64]:
+                  method: str = "euler", substeps: int | None = None) -> NDArray[np.float64]:
     """One step of ``dt`` of vehicles ``x`` (n, 12) under the autopilot toward ``ref``: the
     plant's own law (``control.autopilot.autopilot_step``: thrust computed once and held
     over the step), integrated with ``method`` (``"euler"`` or ``"rk4"``, see
-    ``integrators.advance``)."""
+    ``integrators.advance``) in ``substeps`` steps (None: chosen from the states, the
+    largest over all)."""
     x = constrain(x.copy())
-    return autopilot_step(x, ref, gains, params, dt, None, method=method,
+    return autopilot_step(x, ref, gains, params, dt, substeps, method=method,
                           feedforward=feedforward_thrust(ref, params, force_map))[0]
+
+
+def closed_loop_substeps(x: NDArray[np.float64], ref: NDArray[np.float64],
+                         params: VehicleParams, gains: LQRGains, dt: float,
+                         force_map: NDArray[np.float64], method: str = "euler"
+                         ) -> NDArray[np.int64]:
+    """Each filter's own step count for ``closed_loop_f`` (m,): ``integrators.auto_substeps``
+    for its state alone (clipped to ``STATE_BOUNDS``) under the thrust its autopilot holds,
+    against the stability limit of ``method`` (Euler: lambda h <= 1; RK4: <= 2)."""
+    xc = constrain(x.copy())
+    thrust = autopilot_thrust(xc, ref, gains, params, feedforward_thrust(ref, params, force_map))
+    form = polynomial_form(params)
+    xt = xc.T
+    slope = rhs_poly(xt, input_rates(body_forces(thrust, params).T, form), form)
+    limit = MAX_EULER_LAMBDA_H if method == "euler" else MAX_STABLE_LAMBDA_H
+    return substeps_each(xt, slope, dt, form, limit)
 
 
 def closed_loop_step(x: NDArray[np.float64], ref: NDArray[np.float64], params: VehicleParams,
@@ -87,12 +115,17 @@ def closed_loop_step(x: NDArray[np.float64], ref: NDArray[np.float64], params: V
     """
     m = len(x)
     pert = np.concatenate([np.eye(12), -np.eye(12)]) * eps  # (24, 12)
-    xs = np.concatenate([x, (x[:, None, :] + pert[None]).reshape(-1, 12)])
-    refs = np.concatenate([ref, np.repeat(ref, 24, axis=0)])
-    out = closed_loop_f(xs, refs, params, gains, dt, force_map, method)
-    x_next = out[:m]
-    plus_minus = out[m:].reshape(m, 2, 12, 12)  # (filter, sign, direction, component)
-    F = np.transpose((plus_minus[:, 0] - plus_minus[:, 1]) / (2 * eps), (0, 2, 1))
+    steps = closed_loop_substeps(x, ref, params, gains, dt, force_map, method)
+    x_next, F = np.empty((m, 12)), np.empty((m, 12, 12))
+    for n in np.unique(steps):  # each filter in its own step count (its perturbations too)
+        rows = np.flatnonzero(steps == n)
+        k = len(rows)
+        xs = np.concatenate([x[rows], (x[rows, None, :] + pert[None]).reshape(-1, 12)])
+        refs = np.concatenate([ref[rows], np.repeat(ref[rows], 24, axis=0)])
+        out = closed_loop_f(xs, refs, params, gains, dt, force_map, method, int(n))
+        x_next[rows] = out[:k]
+        plus_minus = out[k:].reshape(k, 2, 12, 12)  # (filter, sign, direction, component)
+        F[rows] = np.transpose((plus_minus[:, 0] - plus_minus[:, 1]) / (2 * eps), (0, 2, 1))
     return x_next, F
 
 
