@@ -1036,10 +1036,11 @@ def closed_loop_predict(X: _F64, P: _F64, Q: _F64, slot: _F64, vel: _F64, face: 
                         _FACTOR_STATE, *patterns(c, rk4), *_args(c))
 
 
-_PATTERNS: dict[tuple[LawConstants, bool], tuple[NDArray[np.int64], ...]] = {}
+_I64 = NDArray[np.int64]
+_PATTERNS: dict[tuple[LawConstants, bool], tuple[_I64, _I64, _I64, _I64]] = {}
 
 
-def patterns(c: LawConstants, rk4: bool) -> tuple[NDArray[np.int64], ...]:
+def patterns(c: LawConstants, rk4: bool) -> tuple[_I64, _I64, _I64, _I64]:
     """The Jacobian's pattern and the flow's for 1, 2, ... steps (``_jacobian_pattern``,
     ``_flow_pattern``), up to the count from which it no longer grows (it only grows: the
     last level holds for any more steps); computed once per law and method."""
