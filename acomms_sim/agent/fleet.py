@@ -308,7 +308,7 @@ class Fleet:
             if due["record"] * periods["record"] <= t + 1e-9:
                 self._record(t)
                 due["record"] += 1
-            self.plant.step(self.navigation.err, self.planner.ref, self.planner.ff_thrust, dt)
+            self.plant.step(self.navigation.err, self.planner.ref, None, dt)
             self.navigation.step(k)
             self._tick_t = None
             k += 1

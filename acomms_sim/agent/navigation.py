@@ -42,10 +42,19 @@ class NavigationError:
         self.err = rng.normal(0.0, sigma_m, (n, 3))
         self.a = math.exp(-dt / correlation_s)
         self.b = sigma_m * math.sqrt(1.0 - self.a * self.a)
-        self._draws: NDArray[np.float64] = np.zeros((0, n, 3))
+        self._errs: NDArray[np.float64] = np.zeros((0, n, 3))
+        # compiled (imported here: importing the agent package should not load numba)
+        from acomms_sim.agent.control.compiled import gauss_markov
+
+        self._recurrence = gauss_markov
 
     def step(self, k: int) -> None:
         """Advance over control period ``k`` (0, 1, ...)."""
-        if k % self.BLOCK == 0:  # the noise, drawn a thousand steps at a time
-            self._draws = self.rng.standard_normal((self.BLOCK, self.n, 3))
-        self.err = self.a * self.err + self.b * self._draws[k % self.BLOCK]
+        j = k % self.BLOCK
+        if j == 0:
+            # the noise, drawn a thousand steps at a time, and the errors it makes over those
+            # steps (``e = a e + b n``, each step as numpy would, in one compiled call)
+            draws = self.rng.standard_normal((self.BLOCK, self.n, 3))
+            self._errs = np.empty_like(draws)
+            self._recurrence(np.ascontiguousarray(self.err), draws, self.a, self.b, self._errs)
+        self.err = self._errs[j]

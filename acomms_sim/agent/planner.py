@@ -4,7 +4,8 @@ Lives here: ``moving_setpoint`` (a set-point moving with a velocity, facing a mo
 its velocity fed forward in body axes) and ``Planner``, which holds every vehicle's last
 command (position and the time it was given, velocity, the point faced or a fixed yaw) and
 turns them, once per control period and for all vehicles in one call, into the autopilot's
-references (n, 12) and the thrust that holds their velocities against drag. Not here: what
+references (n, 12) (the thrust that holds their velocities against drag, ``ff_thrust``, the
+plant's compiled step computes itself). Not here: what
 the commands are (the behaviours: ``acomms_sim.agent.behaviour``), the autopilot and dynamics
 (``plant.py``).
 """
@@ -63,7 +64,6 @@ class Planner:
         self.yaw = np.full(n, np.nan)  # a fixed yaw (NaN: face ``face``)
         self._fixed_yaw = False  # whether any vehicle holds one
         self.t0 = np.zeros((n, 1))  # when each set-point was commanded
-        self.ff_thrust = np.zeros((n, params.allocation.shape[1]))
         # compiled (imported here: numba takes a moment to import, which importing the
         # agent package should not pay)
         from acomms_sim.agent.control.compiled import moving_setpoints
@@ -87,10 +87,15 @@ class Planner:
 
     def update(self, t: float, psi: NDArray[np.float64]) -> None:
         """The references at ``t`` (yaw ``psi`` (n,) of the vehicles now, for the body-axes
-        feed-forward), and the thrust that holds their velocities against drag."""
+        feed-forward)."""
         # moving_setpoint's arithmetic compiled, bit for bit (tests/agent/test_compiled.py)
         self._moving_setpoints(self.ref, self.slot, self.vel, self.face, t - self.t0[:, 0], psi)
         if self._fixed_yaw:
             fixed = ~np.isnan(self.yaw)
             self.ref[fixed, 5] = self.yaw[fixed]
-        self.ff_thrust = feedforward_thrust(self.ref, self.params, self.force_map)
+
+    @property
+    def ff_thrust(self) -> NDArray[np.float64]:
+        """The thrust (n, 8) that holds the references' velocities against drag (the plant's
+        compiled step computes the same itself)."""
+        return feedforward_thrust(self.ref, self.params, self.force_map)

@@ -18,11 +18,19 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from acomms_sim.agent.control.autopilot import autopilot_step, autopilot_thrust
+from acomms_sim.agent.control.autopilot import (
+    autopilot_step,
+    autopilot_thrust,
+    feedforward_thrust,
+)
 from acomms_sim.agent.control.lqr import LQRGains
 from acomms_sim.agent.dynamics.integrators import advance
 from acomms_sim.agent.dynamics.params import VehicleParams
 from acomms_sim.agent.dynamics.thrusters import delivered_thrust
+
+
+_NO_FF = np.zeros((1, 1))
+"""What the kernel is given for a feed-forward it computes itself."""
 
 
 class Plant:
@@ -82,21 +90,25 @@ class Plant:
         self._any_direct = bool(self.direct.any())
 
     def step(self, nav_err: NDArray[np.float64], ref: NDArray[np.float64],
-             ff_thrust: NDArray[np.float64], dt: float) -> None:
+             ff_thrust: NDArray[np.float64] | None, dt: float) -> None:
         """Advance every vehicle by one control period ``dt``: the autopilot sees the
         navigated state (``x`` with ``nav_err`` (n, 3) on the positions) and tracks ``ref``
-        (n, 12) with the feed-forward ``ff_thrust`` (n, 8)."""
+        (n, 12) with the feed-forward ``ff_thrust`` (n, 8; None: the drag feed-forward of
+        ``ref``'s velocities, ``autopilot.feedforward_thrust``, computed in the step)."""
         p = self.params
         if self._kernel is not None and not self._any_direct:
             # autopilot_step's compiled call (the same arguments, so the same bits), without
             # its checks: the fleet's arrays are the kernel's types
             kernel, args, thrust = self._kernel
             x_next = np.empty_like(self.x)
-            kernel(self.x, ref, ff_thrust, True, nav_err, True, float(dt),
+            kernel(self.x, ref, _NO_FF if ff_thrust is None else ff_thrust,
+                   ff_thrust is not None, nav_err, True, float(dt),
                    0 if self.substeps is None else int(self.substeps), True, x_next, thrust,
                    *args)
             self.x = x_next
             return
+        if ff_thrust is None:
+            ff_thrust = feedforward_thrust(ref, p)
         if not self.direct.any():
             # the autopilot (LQR plus the drag feed-forward of the moving set-point) acts on
             # the navigated state; the plant integrates the thrust it delivers (one compiled

@@ -253,3 +253,21 @@ def test_one_filter_at_a_time_and_side_by_side_are_the_same_bits():
             out.append((Xo, Po))
         for Xo, Po in out[1:]:
             assert np.array_equal(Xo, out[0][0]) and np.array_equal(Po, out[0][1])
+
+
+def test_the_navigation_errors_recursion_is_numpys_step_by_step():
+    # e[k] = a e[k-1] + b n[k]: the compiled block, element for element numpy's a * e + b * n
+    # (the same two products and sum); and by hand for one element: a = 0.5, b = 2, e0 = 1,
+    # n = 1, -1: e1 = 0.5 + 2 = 2.5, e2 = 1.25 - 2 = -0.75
+    rng = np.random.default_rng(8)
+    e0, draws = rng.normal(0, 0.2, (4, 3)), rng.standard_normal((50, 4, 3))
+    a, b = math.exp(-0.05 / 60.0), 0.2 * math.sqrt(1 - math.exp(-0.1 / 60.0))
+    out = np.empty_like(draws)
+    C.gauss_markov(e0, draws, a, b, out)
+    e = e0
+    for k in range(50):
+        e = a * e + b * draws[k]
+        assert np.array_equal(out[k], e)
+    one = np.empty((2, 1, 1))
+    C.gauss_markov(np.ones((1, 1)), np.array([1.0, -1.0]).reshape(2, 1, 1), 0.5, 2.0, one)
+    assert one.ravel().tolist() == [2.5, -0.75]

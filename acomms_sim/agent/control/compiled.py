@@ -1,7 +1,7 @@
 """The autopilot law and the closed-loop prediction compiled (numba): the loop's hot kernels.
 
 Lives here: ``LawConstants`` (the arrays the kernels need, built once per vehicle and gains and
-kept on the gains) and three kernels, each one call for every agent or filter at once:
+kept on the gains) and the kernels, each one call for every agent or filter at once:
 
 - ``advance_plant``: one control period of every vehicle under the autopilot (the same law as
   ``autopilot.autopilot_thrust``: LQR with its trim and prioritised saturation, the drag
@@ -13,7 +13,8 @@ kept on the gains) and three kernels, each one call for every agent or filter at
   polynomial right-hand side differentiated term by term, the LQR's error map, the
   prioritised-saturation factor and the thruster clip differentiated where they are smooth),
   then ``P = F P F' + Q`` in place;
-- ``moving_setpoints``: the set-points moving with the target (``planner.moving_setpoint``).
+- ``moving_setpoints``: the set-points moving with the target (``planner.moving_setpoint``);
+- ``gauss_markov``: a block of the navigation errors' recursion (``navigation.py``).
 
 Not here: the readable numpy forms, which are the specification (``lqr.lqr_thrust``,
 ``rigid_body.rhs``, ``integrators.advance``, ``estimation.closed_loop.closed_loop_step`` with its
@@ -44,7 +45,7 @@ from acomms_sim.agent.dynamics.integrators import MAX_EULER_LAMBDA_H, MAX_STABLE
 from acomms_sim.agent.dynamics.params import VehicleParams
 from acomms_sim.agent.dynamics.rigid_body import polynomial_form
 
-__all__ = ["LawConstants", "advance_plant", "closed_loop_predict", "kernel_args",
+__all__ = ["LawConstants", "advance_plant", "closed_loop_predict", "gauss_markov", "kernel_args",
            "law_constants", "moving_setpoints", "patterns", "plant_step", "predict_closed_loop",
            "warm_up"]
 
@@ -402,6 +403,18 @@ def moving_setpoints(ref: _F64, slot: _F64, vel: _F64, face: _F64, lead: _F64,
         ref[i, 6] = c * vel[i, 0] + s * vel[i, 1]
         ref[i, 7] = -s * vel[i, 0] + c * vel[i, 1]
         ref[i, 8] = vel[i, 2]
+
+
+@_jit
+def gauss_markov(e0: _F64, draws: _F64, a: float, b: float, out: _F64) -> None:
+    """The first-order Gauss-Markov recursion ``e[k] = a e[k-1] + b n[k]`` over the draws
+    ``n`` (K, n, 3) from ``e0`` (n, 3) into ``out`` (K, n, 3) (``navigation.NavigationError``:
+    each element's arithmetic that of numpy's ``a * e + b * n``)."""
+    for k in range(draws.shape[0]):
+        for i in range(draws.shape[1]):
+            for c in range(draws.shape[2]):
+                prev = e0[i, c] if k == 0 else out[k - 1, i, c]
+                out[k, i, c] = a * prev + b * draws[k, i, c]
 
 
 @_jit
@@ -1081,3 +1094,4 @@ def warm_up(c: LawConstants) -> None:
     lead = np.zeros(2)
     moving_setpoints(x, np.zeros((2, 3)), np.zeros((2, 3)), np.ones((2, 3)), lead, x[:, 5])
     moving_setpoints(x, np.zeros((2, 3)), np.zeros((2, 3)), np.ones((2, 3)), lead, lead)
+    gauss_markov(np.zeros((2, 3)), np.zeros((1, 2, 3)), 0.5, 0.5, np.empty((1, 2, 3)))
