@@ -14,7 +14,14 @@ def test_a_run_gives_back_the_objects_it_froze():
     assert gc.get_freeze_count() == 0
     seen: list[int] = []
     world = build_world(s)
-    world.tickers.append(lambda: seen.append(gc.get_freeze_count()))
+
+    def tick() -> None:
+        # counted once: get_freeze_count walks every frozen object, and a slow ticker makes
+        # the run's chunks shorter (more ticks): in a long test session, a near-hang
+        if not seen:
+            seen.append(gc.get_freeze_count())
+
+    world.tickers.append(tick)
     world.run()
     assert seen and min(seen) > 0  # frozen while it ran
     assert gc.get_freeze_count() == 0  # and given back
