@@ -731,14 +731,18 @@ def _propagate(rows: NDArray[np.int64], X: _F64, P: _F64, Q: _F64, substeps: int
                 # the plain triple loop, but with the loop over k innermost (independent
                 # sums: the compiler keeps them in vector registers) and J's zeros skipped
                 # (a sum from +0.0 never turns -0.0, and x + 0.0 is x): the same bits
+                first = step == 0 and s == 0  # Ds is the diagonal mask: J's own entries
                 for r in range(12):
                     for k in range(12):
                         row[k] = 0.0
                     for q in range(12):
                         jr = J[r, q]
                         if jr != 0.0:
-                            for k in range(12):
-                                row[k] += jr * Ds[q, k]
+                            if first:
+                                row[q] += jr * Ds[q, q]
+                            else:
+                                for k in range(12):
+                                    row[k] += jr * Ds[q, k]
                     if r >= 6:
                         for k in range(12):
                             row[k] += db[i, r - 6, k]
@@ -945,16 +949,22 @@ def _propagate_soa(rows: NDArray[np.int64], X: _F64, P: _F64, Q: _F64, substeps:
                                 prod[i] *= f[g2, i]
                     for i in range(B):
                         J[row, k, i] += prod[i]
-            # dk = J Ds (+ [0; db])
+            # dk = J Ds (+ [0; db]); at the start Ds is the diagonal mask, so only each
+            # J[r, q] Ds[q, q] lands (the other products are exact zeros)
+            first = step == 0 and s == 0
             for r in range(12):
                 for k in range(12):
                     for i in range(B):
                         dk[s, r, k, i] = 0.0
                 for e in range(count[r]):
                     q = cols[r, e]
-                    for k in range(12):
+                    if first:
                         for i in range(B):
-                            dk[s, r, k, i] += J[r, q, i] * Ds[q, k, i]
+                            dk[s, r, q, i] += J[r, q, i] * Ds[q, q, i]
+                    else:
+                        for k in range(12):
+                            for i in range(B):
+                                dk[s, r, k, i] += J[r, q, i] * Ds[q, k, i]
                 if r >= 6:
                     for k in range(12):
                         for i in range(B):
