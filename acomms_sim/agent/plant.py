@@ -28,7 +28,6 @@ from acomms_sim.agent.dynamics.integrators import advance
 from acomms_sim.agent.dynamics.params import VehicleParams
 from acomms_sim.agent.dynamics.thrusters import delivered_thrust
 
-
 _NO_FF = np.zeros((1, 1))
 """What the kernel is given for a feed-forward it computes itself."""
 
