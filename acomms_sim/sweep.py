@@ -9,9 +9,9 @@ a seed derived from ``master_seed``), ``run_one`` (one run, in a worker) and ``r
 figure flattened with dots. Not here: the models, or plotting (``sweep_plot``).
 
 Local workers fork from one server process that has imported the simulator once
-(``start_worker_server``): spawned workers would each start a fresh interpreter and import
-dask, numpy, pandas, scipy and acomms_sim themselves, seconds of start-up that a sweep of short
-runs pays before its first row (docs/performance.md, "Sweeps").
+(``start_worker_server``, in ``worker_server.py``): spawned workers would each start a fresh
+interpreter and import dask, numpy, pandas, scipy and acomms_sim themselves, seconds of
+start-up that a sweep of short runs pays before its first row (docs/performance.md, "Sweeps").
 
 Seeds: run ``k`` of point ``i`` gets ``SeedSequence([master_seed, i, k])``'s first 31-bit word,
 so adding seeds or points never changes the seeds of the runs already there.
@@ -39,6 +39,8 @@ from acomms_sim.scenario.load import (
     resolve_source,
 )
 from acomms_sim.scenario.schema import Name
+from acomms_sim.worker_server import WORKER_PRELOAD as WORKER_PRELOAD
+from acomms_sim.worker_server import start_worker_server
 
 MAX_RUNS = 100_000
 """The most runs one sweep may hold (points x seeds); validation loads every distinct one."""
@@ -297,7 +299,8 @@ def _kept_rows(out_dir: Path, cfg: SweepConfig, source: Path,
 def run_sweep(path: str | Path, out: str | Path, *, workers: int | None = None,
               scheduler: str | None = None, force: bool = False, keep_runs: bool = True,
               resume: bool = False,
-              on_result: Callable[[int, int], None] | None = None) -> Path:
+              on_result: Callable[[int, int], None] | None = None,
+              loaded: tuple[SweepConfig, Path] | None = None) -> Path:
     """Run a sweep file and write ``results.csv`` and ``results.parquet`` into ``out``.
 
     Parameters
@@ -315,6 +318,9 @@ def run_sweep(path: str | Path, out: str | Path, *, workers: int | None = None,
         the rows that are missing or failed.
     on_result : callable, optional
         ``on_result(done, total)`` after each run (kept rows count as done).
+    loaded : (SweepConfig, Path), optional
+        What ``load_sweep(path)`` returned, when the caller has validated the sweep already
+        (the CLI, to report bad input before it prints anything else): not validated again.
 
     Returns
     -------
@@ -331,7 +337,7 @@ def run_sweep(path: str | Path, out: str | Path, *, workers: int | None = None,
 
     if scheduler is None:
         start_worker_server()  # its imports overlap the validation below
-    cfg, source = load_sweep(path)
+    cfg, source = loaded if loaded is not None else load_sweep(path)
     out_dir = Path(out)
     lock = claim(out_dir, force=force or resume, owned=() if resume else (*SWEEP_FILES, JOURNAL))
     try:
@@ -340,64 +346,6 @@ def run_sweep(path: str | Path, out: str | Path, *, workers: int | None = None,
                           keep_runs=keep_runs, kept=kept, on_result=on_result)
     finally:
         lock.release()
-
-
-WORKER_PRELOAD = ("distributed", "acomms_sim.sweep", "acomms_sim.runner",
-                  "acomms_sim.scenario.load", "acomms_sim.scenario.build")
-"""What the local workers' fork server imports before it forks them: Dask's worker and
-everything one run needs (numpy, pandas, pyarrow, scipy, pydantic and filterpy come with
-them)."""
-
-
-def _forkserver_ok() -> bool:
-    """Whether local workers fork from the server: the platform has a fork server and the
-    Dask configuration leaves the start method at its default (``spawn``)."""
-    import multiprocessing
-
-    import dask
-    import distributed  # noqa: F401  (loads Dask's distributed.* configuration)
-
-    return ("forkserver" in multiprocessing.get_all_start_methods()
-            and dask.config.get("distributed.worker.multiprocessing-method") == "spawn")
-
-
-def start_worker_server() -> bool:
-    """Start, without waiting for it, the fork server that local Dask workers fork from.
-
-    The server is a fresh interpreter (as a spawned worker would be: no threads, no state of
-    the caller's) that imports :data:`WORKER_PRELOAD` once; each worker is then a fork of it,
-    ready at once, where a spawned worker imports all of it again (seconds per worker, on a
-    machine whose cores the runs need). It starts with Dask's
-    ``distributed.nanny.pre-spawn-environ`` (``OMP_NUM_THREADS=1``, ...) and the hash seed a
-    Nanny gives its spawned workers, so a worker's environment is what it would be under
-    ``spawn``. One server serves the process's lifetime (later sweeps reuse it); it exits with
-    the process.
-
-    Returns
-    -------
-    bool
-        False where it does not apply (no fork server on this platform, e.g. Windows, or the
-        Dask configuration sets ``distributed.worker.multiprocessing-method`` to ``fork`` or
-        ``forkserver`` itself): workers start as Dask starts them.
-    """
-    if not _forkserver_ok():
-        return False
-    import os
-    from multiprocessing import forkserver
-
-    import dask
-    from distributed.utils import get_mp_context
-
-    with dask.config.set({"distributed.worker.multiprocessing-method": "forkserver"}):
-        ctx = get_mp_context()  # Dask sets its own preload list once: before ours, not after
-    env = {k: str(v) for k, v in
-           dask.config.get("distributed.nanny.pre-spawn-environ", {}).items()}
-    if env.get("PYTHONHASHSEED") in (None, "0"):
-        env["PYTHONHASHSEED"] = "6640"  # as distributed.nanny.Nanny does
-    os.environ.update(env)  # what a Nanny does before it spawns (see its docstring)
-    ctx.set_forkserver_preload(list(WORKER_PRELOAD))
-    forkserver.ensure_running()
-    return True
 
 
 def _local_cluster(workers: int | None, stack: Any) -> Any:

@@ -1,7 +1,7 @@
 """A sweep's speed-up from a second worker, and whether its results stay byte for byte.
 
 Run: ``python benchmarks/bench_sweep.py [--base paper-fig5] [--duration 20] [--workers 1 2]
-[--repeat 1]``
+[--repeat 1] [--against DIR]``
 
 Writes a 40-run sweep (by default ``paper-fig5`` at 20 simulated seconds, its three agents
 with the default closed-loop estimator; ``comms.loss`` Bernoulli with ``p`` in 0, 0.1, 0.2,
@@ -14,8 +14,10 @@ command (median of the repeats) and the summed simulation time of its runs (metr
 (target, issue 12: at least 1.7 on 2 workers) and whether the results are byte-identical:
 results.csv without the columns that measure the machine (``runtime.wall_s``,
 ``runtime.realtime_factor``, ``runtime.receptions_per_s``) or name the folder (``run_dir``),
-and every run's ``trace.jsonl``. Speed is a property of the machine: note the load average
-(printed) with the figures.
+and every run's ``trace.jsonl``. With ``--against DIR`` (another checkout, e.g. a worktree of
+main) each repeat runs the counts with this checkout and then with DIR's acomms_sim, so both
+see the same minute's load; the byte-for-byte comparison is then against this checkout's first
+count. Speed is a property of the machine: note the load average (printed) with the figures.
 """
 
 from __future__ import annotations
@@ -68,10 +70,15 @@ def traces_digest(out: Path) -> str:
     return h.hexdigest()
 
 
-def once(path: Path, out: Path, workers: int) -> dict[str, float]:
-    """One ``acomms-sim sweep`` command, timed from its start to its exit."""
+HERE = Path(__file__).resolve().parents[1]
+"""The checkout this script belongs to (its acomms_sim is the one measured)."""
+
+
+def once(path: Path, out: Path, workers: int, root: Path = HERE) -> dict[str, float]:
+    """One ``acomms-sim sweep`` command with the acomms_sim of checkout ``root``, timed from its
+    start to its exit."""
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(
-        [str(Path(__file__).resolve().parents[1]), os.environ.get("PYTHONPATH", "")])}
+        [str(root), os.environ.get("PYTHONPATH", "")])}
     t0 = time.perf_counter()
     subprocess.run([sys.executable, "-m", "acomms_sim", "sweep", str(path), "--out", str(out),
                     "--workers", str(workers)], check=True, env=env,
@@ -90,43 +97,55 @@ def main() -> None:
     ap.add_argument("--duration", type=float, default=20.0)
     ap.add_argument("--workers", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--repeat", type=int, default=1)
+    ap.add_argument("--against", type=Path, default=None, metavar="DIR",
+                    help="another checkout (e.g. a worktree of main): each repeat runs every "
+                         "worker count with this checkout, then with DIR's acomms_sim, and "
+                         "both are summed up (side by side, the same minute's load)")
     args = ap.parse_args()
     print(f"python {platform.python_version()} on {platform.machine()}, {os.cpu_count()} cores,"
           f" load average {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     print(f"sweep: {args.base}, duration {args.duration:g} s, comms.loss.p 0/0.1/0.2/0.3 x 10 "
           "seeds = 40 runs")
+    trees = {"this checkout": HERE}
+    if args.against is not None:
+        trees[f"against {args.against}"] = args.against.resolve()
     with tempfile.TemporaryDirectory(prefix="bench-sweep-") as tmp:
         folder = Path(tmp)
         path = sweep_file(folder, args.base, args.duration)
-        walls: dict[int, list[float]] = {w: [] for w in args.workers}
-        tables: dict[int, bytes] = {}
-        traces: dict[int, str] = {}
+        walls: dict[tuple[str, int], list[float]] = {(t, w): [] for t in trees
+                                                     for w in args.workers}
+        tables: dict[tuple[str, int], bytes] = {}
+        traces: dict[tuple[str, int], str] = {}
         for k in range(args.repeat):
-            for w in args.workers:
-                out = folder / f"w{w}-{k}"
-                r = once(path, out, w)
-                walls[w].append(r["wall"])
-                tables.setdefault(w, table_bytes(out / "results.csv"))
-                traces.setdefault(w, traces_digest(out))
-                same = (table_bytes(out / "results.csv") == tables[w]
-                        and traces_digest(out) == traces[w])
-                print(f"workers {w}: wall {r['wall']:.2f} s, runs' own simulation "
-                      f"{r['sim']:.2f} s in all, {r['ok']:.0f}/{r['runs']:.0f} ok"
-                      + ("" if same else "; DIFFERS from this count's first repeat"))
-                if w != args.workers[-1] or k != args.repeat - 1:
+            for i, (t, root) in enumerate(trees.items()):
+                for w in args.workers:
+                    out = folder / f"t{i}-w{w}-{k}"
+                    r = once(path, out, w, root)
+                    walls[t, w].append(r["wall"])
+                    tables.setdefault((t, w), table_bytes(out / "results.csv"))
+                    traces.setdefault((t, w), traces_digest(out))
+                    same = (table_bytes(out / "results.csv") == tables[t, w]
+                            and traces_digest(out) == traces[t, w])
+                    print(("" if len(trees) == 1 else f"{t}: ")
+                          + f"workers {w}: wall {r['wall']:.2f} s, runs' own simulation "
+                          f"{r['sim']:.2f} s in all, {r['ok']:.0f}/{r['runs']:.0f} ok"
+                          + ("" if same else "; DIFFERS from this count's first repeat"))
                     import shutil
 
                     shutil.rmtree(out)
         first = args.workers[0]
-        med = {w: statistics.median(v) for w, v in walls.items()}
-        for w in args.workers[1:]:
-            same = tables[w] == tables[first]
-            same_traces = traces[w] == traces[first]
-            print(f"median wall {first} worker(s) {med[first]:.2f} s, {w} workers {med[w]:.2f} s:"
-                  f" ratio {med[first] / med[w]:.2f}x"
-                  f"; results.csv byte-identical (without {', '.join(WALL_CLOCK)}): "
-                  f"{'yes' if same else 'NO'}; every trace.jsonl byte-identical: "
-                  f"{'yes' if same_traces else 'NO'}")
+        ref = next(iter(trees))
+        med = {key: statistics.median(v) for key, v in walls.items()}
+        for t in trees:
+            for w in args.workers[1:]:
+                same = tables[t, w] == tables[ref, first]
+                same_traces = traces[t, w] == traces[ref, first]
+                print(("" if len(trees) == 1 else f"{t}: ")
+                      + f"median wall {first} worker(s) {med[t, first]:.2f} s, {w} workers "
+                      f"{med[t, w]:.2f} s: ratio {med[t, first] / med[t, w]:.2f}x"
+                      f"; results.csv byte-identical (without {', '.join(WALL_CLOCK)}): "
+                      f"{'yes' if same else 'NO'}; every trace.jsonl byte-identical: "
+                      f"{'yes' if same_traces else 'NO'}")
     print(f"load average after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
 
 

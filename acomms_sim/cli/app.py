@@ -32,20 +32,48 @@ def _register() -> None:
     from acomms_sim.cli import vehicle as _vehicle  # noqa: F401
 
 
+def starts_local_workers(args: list[str]) -> bool:
+    """Whether a command line (without the program's name) looks like ``sweep SWEEP`` on a
+    local cluster: not ``sweep plot``, not ``--scheduler``, not ``--help``. A guess made before
+    typer parses anything, for a head start only (the command decides again)."""
+    if len(args) < 2 or args[0] != "sweep" or args[1] == "plot":
+        return False
+    return not any(a in ("--help", "--scheduler") or a.startswith("--scheduler=")
+                   for a in args[1:])
+
+
 def main() -> None:
     """Console-script entry point (``acomms-sim`` and ``python -m acomms_sim``).
 
     SIGINT and SIGTERM are handled from the first line: whenever they arrive the exit code is
     130 (CONTRACT.md), during start-up as during a run.
+
+    ``acomms-sim sweep SWEEP`` on local workers starts their fork server before anything else
+    (:func:`acomms_sim.worker_server.start_worker_server`), so that the seconds of imports the
+    workers need run on another core while this process imports typer, pydantic and the
+    scenario schema and validates the sweep. When a sweep ends, the objects alive are frozen
+    out of the cyclic collector's reach (``gc.freeze``): the interpreter's last collections
+    then do not walk the millions of objects that Dask, numpy, pandas and scipy made at import
+    (about 0.5 s, a serial cost a second worker cannot share).
     """
     import sys
 
     from acomms_sim.cli.common import EXIT_INTERRUPTED, Interrupted, install_interrupt_handlers
 
     install_interrupt_handlers()
+    sweep = sys.argv[1:2] == ["sweep"]
     try:
+        if starts_local_workers(sys.argv[1:]):
+            from acomms_sim.worker_server import start_worker_server
+
+            start_worker_server()
         _register()
         app()
     except Interrupted as exc:
         print(f"interrupted ({exc})", file=sys.stderr)
         sys.exit(EXIT_INTERRUPTED)
+    finally:
+        if sweep:
+            import gc
+
+            gc.freeze()  # the process ends here (typer's app() exits): see above

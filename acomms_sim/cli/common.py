@@ -46,20 +46,29 @@ def is_terminal() -> bool:
 
 @contextmanager
 def user_errors() -> Iterator[None]:
-    """Turn the errors a user can cause into one-line messages and exit code 2."""
-    from acomms_sim.link.packet import EncodingError
-    from acomms_sim.scenario import ScenarioError
-    from acomms_sim.scenario.build import BuildError
+    """Turn the errors a user can cause into one-line messages and exit code 2.
+
+    The build and packet errors are looked up among the modules already imported: an error of
+    a module that was never imported cannot have been raised, and importing
+    ``scenario.build`` only to catch its error would load the whole simulator (about 1 s) in a
+    command that does not build a world (``sweep`` validates, its workers build).
+    """
+    from acomms_sim.scenario.load import ScenarioError
 
     try:
         yield
     except ScenarioError as exc:
         raise fail(exc.format().splitlines()) from None
-    except BuildError as exc:
-        raise fail(f"error: {exc}") from None
-    except EncodingError as exc:  # a vehicle driven outside what its message can carry
-        raise fail(f"error: {exc} (expected positions the message encoding covers, or "
-                   "comms.message_encoding: float64)") from None
+    except Exception as exc:
+        build = sys.modules.get("acomms_sim.scenario.build")
+        packet = sys.modules.get("acomms_sim.link.packet")
+        if build is not None and isinstance(exc, build.BuildError):
+            raise fail(f"error: {exc}") from None
+        if packet is not None and isinstance(exc, packet.EncodingError):
+            # a vehicle driven outside what its message can carry
+            raise fail(f"error: {exc} (expected positions the message encoding covers, or "
+                       "comms.message_encoding: float64)") from None
+        raise
 
 
 class StopFlag:

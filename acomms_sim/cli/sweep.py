@@ -56,6 +56,10 @@ def sweep_command(
     if target == "plot":
         _plot(folder, out, x, y)
         return
+    if scheduler is None:
+        from acomms_sim.worker_server import start_worker_server
+
+        start_worker_server()  # the workers' imports, on another core while this validates
     from acomms_sim.outdir import OutputError
     from acomms_sim.sweep import (
         SweepInterrupted,
@@ -63,13 +67,11 @@ def sweep_command(
         expand,
         load_sweep,
         run_sweep,
-        start_worker_server,
     )
 
-    if scheduler is None:
-        start_worker_server()  # the workers' imports, on another core while this validates
     with user_errors():
-        cfg, _ = load_sweep(target)
+        loaded = load_sweep(target)
+    cfg = loaded[0]
     from acomms_sim.scenario.schema import default_out_dir  # never outside runs/
 
     out_dir = out if out is not None else default_out_dir(f"sweep-{cfg.name}")
@@ -91,7 +93,8 @@ def sweep_command(
     try:
         with user_errors():
             path = run_sweep(target, out_dir, workers=workers, scheduler=scheduler,
-                             force=force, keep_runs=not no_runs, resume=resume, on_result=tick)
+                             force=force, keep_runs=not no_runs, resume=resume, on_result=tick,
+                             loaded=loaded)
     except (OutputError, SweepMismatchError) as exc:
         raise fail(f"error: {exc}") from None
     except SweepInterrupted as exc:

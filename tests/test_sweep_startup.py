@@ -1,0 +1,150 @@
+"""A sweep's start-up: the workers' fork server started first, with the settings Dask would use,
+and the command's own imports kept to what validation needs (docs/performance.md, "Sweeps").
+
+No test measures time: each checks what runs, in what order, with which values.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import typer
+
+from acomms_sim.cli.app import starts_local_workers
+
+app_module = sys.modules["acomms_sim.cli.app"]  # the module (acomms_sim.cli.app is the app)
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _python(code: str, **env: str) -> str:
+    """``code``'s stdout, run in a fresh interpreter (nothing imported yet) with ``env``."""
+    clean = {k: v for k, v in os.environ.items()
+             if not k.startswith("DASK_") and k not in (
+                 "OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS",
+                 "MALLOC_TRIM_THRESHOLD_")}
+    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True,
+                         text=True, env={**clean, "PYTHONPATH": str(ROOT), **env})
+    return out.stdout
+
+
+@pytest.mark.parametrize(("args", "expected"), [
+    (["sweep", "s.yaml"], True),
+    (["sweep", "s.yaml", "--out", "d", "--workers", "2"], True),
+    (["sweep", "s.yaml", "--scheduler", "tcp://h:8786"], False),
+    (["sweep", "s.yaml", "--scheduler=tcp://h:8786"], False),
+    (["sweep", "plot", "d", "-o", "f.png"], False),
+    (["sweep", "s.yaml", "--help"], False),
+    (["sweep"], False),
+    (["run", "paper-fig5"], False),
+    ([], False),
+])
+def test_which_command_lines_start_the_server_first(args, expected):
+    assert starts_local_workers(args) is expected
+
+
+def test_main_starts_the_server_before_the_commands_and_freezes_at_exit(monkeypatch):
+    # the order main() does things in, for a local sweep and for another command
+    import gc
+
+    import acomms_sim.cli.common as common
+    import acomms_sim.worker_server as ws
+
+    calls: list[str] = []
+    monkeypatch.setattr(common, "install_interrupt_handlers", lambda: None)
+    monkeypatch.setattr(ws, "start_worker_server", lambda: calls.append("server") or True)
+    monkeypatch.setattr(app_module, "_register", lambda: calls.append("register"))
+    monkeypatch.setattr(app_module, "app", lambda: calls.append("app"))
+    monkeypatch.setattr(gc, "freeze", lambda: calls.append("freeze"))
+    for argv, expected in [
+            (["acomms-sim", "sweep", "s.yaml", "--workers", "2"],
+             ["server", "register", "app", "freeze"]),
+            (["acomms-sim", "sweep", "s.yaml", "--scheduler", "tcp://h:1"],
+             ["register", "app", "freeze"]),
+            (["acomms-sim", "run", "paper-fig5"], ["register", "app"])]:
+        calls.clear()
+        monkeypatch.setattr(sys, "argv", argv)
+        app_module.main()
+        assert calls == expected, argv
+
+
+def test_settings_before_distributed_is_imported_are_dask_s_own():
+    # read without importing distributed, the start method and the worker environment are what
+    # distributed's configuration and its Nanny give once imported: the defaults of
+    # distributed.yaml (OMP_NUM_THREADS 1, ...), an OMP_NUM_THREADS already set kept (3, as the
+    # Nanny keeps it), a DASK_ variable over the defaults, and the Nanny's hash seed 6640
+    code = (
+        "import json, sys\n"
+        "from acomms_sim.worker_server import _dask_settings\n"
+        "early = _dask_settings()\n"
+        "light = 'distributed' not in sys.modules and 'numpy' not in sys.modules\n"
+        "from distributed.nanny import _get_env_variables\n"
+        "nanny = _get_env_variables('distributed.nanny.pre-spawn-environ')\n"
+        "print(json.dumps([light, early, _dask_settings(), nanny]))\n")
+    light, early, late, nanny = json.loads(_python(code, OMP_NUM_THREADS="3"))
+    assert light is True
+    assert early == late
+    assert early == ["spawn", {"MALLOC_TRIM_THRESHOLD_": "65536", "OMP_NUM_THREADS": "3",
+                               "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
+                               "PYTHONHASHSEED": "6640"}]
+    assert early[1] == {**nanny, "PYTHONHASHSEED": "6640"}
+    light, early, late, nanny = json.loads(_python(
+        code, DASK_DISTRIBUTED__WORKER__MULTIPROCESSING_METHOD="fork"))
+    assert early == late and early[0] == "fork"
+
+
+def test_no_server_where_dask_is_told_to_fork():
+    # the configuration's own start method wins: no fork server is started
+    out = _python(
+        "from multiprocessing import forkserver\n"
+        "from acomms_sim.worker_server import start_worker_server\n"
+        "print(start_worker_server(), forkserver._forkserver._forkserver_pid)\n",
+        DASK_DISTRIBUTED__WORKER__MULTIPROCESSING_METHOD="fork")
+    assert out.split() == ["False", "None"]
+
+
+def test_user_errors_does_not_import_the_simulator_and_still_catches_its_errors(capsys):
+    # entering user_errors imports neither scenario.build nor the link layer (nor filterpy's
+    # scipy.stats, nor numba, which come with them; the scenario schema is all); a BuildError
+    # (once build is imported, as it must be to raise one) is still one line and exit 2
+    out = _python(
+        "import sys\n"
+        "from acomms_sim.cli.common import user_errors\n"
+        "with user_errors():\n"
+        "    pass\n"
+        "print(*(m in sys.modules for m in ('acomms_sim.scenario.build', "
+        "'acomms_sim.link.packet', 'scipy.stats', 'numba', 'acomms_sim.scenario.schema')))\n")
+    assert out.split() == ["False", "False", "False", "False", "True"]
+    from acomms_sim.cli.common import user_errors
+    from acomms_sim.scenario.build import BuildError
+
+    with pytest.raises(typer.Exit) as info, user_errors():
+        raise BuildError("no such plug-in 'x'")
+    assert info.value.exit_code == 2
+    assert capsys.readouterr().err == "error: no such plug-in 'x'\n"
+    with pytest.raises(KeyError), user_errors():  # not a user's error: unchanged
+        raise KeyError("k")
+
+
+def test_run_sweep_given_a_loaded_sweep_does_not_validate_it_again(tmp_path, monkeypatch):
+    # the CLI validates once and hands what load_sweep returned to run_sweep
+    import acomms_sim.sweep as sweep
+
+    p = tmp_path / "s.yaml"
+    p.write_text(json.dumps({"version": 1, "name": "t", "base": "tdma-ring", "seeds": 1,
+                             "set": {"duration": 2}}))
+    loaded = sweep.load_sweep(p)
+
+    def refuse(path):
+        raise AssertionError("validated twice")
+
+    monkeypatch.setattr(sweep, "load_sweep", refuse)
+    out = sweep.run_sweep(p, tmp_path / "out", workers=1, keep_runs=False, loaded=loaded)
+    rows = (tmp_path / "out" / "results.csv").read_text(encoding="utf-8").splitlines()
+    assert out == tmp_path / "out" / "results.parquet" and len(rows) == 2
+    assert ",ok," in rows[1]
