@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import itertools
 import json
+import os
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -132,12 +133,22 @@ def expand(cfg: SweepConfig) -> list[RunSpec]:
     return runs
 
 
-def load_sweep(path: str | Path) -> tuple[SweepConfig, Path]:
-    """Read and validate a sweep file; returns it and the base scenario's file.
+@dataclass(frozen=True)
+class SweepFile:
+    """A sweep file read and its own schema checked (:func:`read_sweep`), its runs' scenarios
+    not yet loaded (:func:`check_runs`)."""
 
-    Every run's scenario is validated too, so a bad value in ``grid`` is an error here, before
-    anything runs, located in the sweep file.
-    """
+    path: Path
+    config: SweepConfig
+    source: Path
+    """The base scenario's file."""
+    marks: Any
+    """Where each key is in the file (``scenario.load.parse_yaml``), to locate a run's error."""
+
+
+def read_sweep(path: str | Path) -> SweepFile:
+    """Read a sweep file and check it against the sweep file's schema (not its runs' scenarios:
+    :func:`load_sweep` does both)."""
     p = Path(path)
     if not p.exists():
         raise ScenarioError([Issue(str(path), 1, 1, "", "no such sweep file (expected a path "
@@ -152,34 +163,71 @@ def load_sweep(path: str | Path) -> tuple[SweepConfig, Path]:
         raise ScenarioError(located_issues(exc, data, marks, str(p), model=SweepConfig)
                             ) from None
     base = (p.parent / cfg.base) if (p.parent / cfg.base).is_file() else cfg.base
-    source = resolve_source(base)
+    return SweepFile(p, cfg, resolve_source(base), marks)
+
+
+MAX_ISSUES = 20
+"""Validation stops once this many errors are found (a bad grid value fails many runs)."""
+
+
+def distinct_overrides(cfg: SweepConfig) -> list[tuple[str, ...]]:
+    """Each distinct run scenario's overrides, in run order (seeds share a scenario)."""
+    return list(dict.fromkeys(spec.overrides for spec in expand(cfg)))
+
+
+def check_runs(source: str | Path, overrides: list[tuple[str, ...]]
+               ) -> list[tuple[tuple[str, ...], list[Issue]]]:
+    """Load the scenario of each override list: those that fail, with their errors, in order,
+    until :data:`MAX_ISSUES` errors are found. Where the simulator is imported (this process,
+    or a worker of the sweep's cluster)."""
     from acomms_sim.scenario.load import load
 
-    issues: list[Issue] = []
-    seen: set[tuple[str, ...]] = set()
-    for spec in expand(cfg):
-        if spec.overrides in seen:
-            continue
-        seen.add(spec.overrides)
+    failed: list[tuple[tuple[str, ...], list[Issue]]] = []
+    for o in overrides:
         try:
-            load(source, spec.overrides)
+            load(source, o)
         except ScenarioError as exc:
-            for i in exc.issues:
-                key = i.path.split(".")
-                section = "grid" if any(i.path.startswith(g) for g in cfg.grid) else (
-                    "zip" if any(i.path.startswith(z) for z in cfg.zip) else "set")
-                owner = next((k for k in (*cfg.grid, *cfg.zip, *cfg.set)
-                              if i.path.startswith(k) or k.startswith(".".join(key))), None)
-                at = marks.key.get((section, owner)) if owner else None
-                line, col = at if at else (1, 1)
-                text = i.message.split(" [from --set ")[0]
-                msg = f"{text} (in the run with {', '.join(spec.overrides)})"
-                issues.append(Issue(str(p), line, col, f"{section}.{owner or i.path}", msg))
-            if len(issues) >= 20:
+            failed.append((o, list(exc.issues)))
+            if sum(len(i) for _, i in failed) >= MAX_ISSUES:
                 break
+    return failed
+
+
+def located_run_issues(sweep: SweepFile, failed: list[tuple[tuple[str, ...], list[Issue]]]
+                       ) -> list[Issue]:
+    """:func:`check_runs`' errors located in the sweep file: at the key of ``grid``, ``zip``
+    or ``set`` that gave the bad value, with the run they belong to."""
+    cfg, marks, p = sweep.config, sweep.marks, sweep.path
+    issues: list[Issue] = []
+    for overrides, errors in failed:
+        for i in errors:
+            key = i.path.split(".")
+            section = "grid" if any(i.path.startswith(g) for g in cfg.grid) else (
+                "zip" if any(i.path.startswith(z) for z in cfg.zip) else "set")
+            owner = next((k for k in (*cfg.grid, *cfg.zip, *cfg.set)
+                          if i.path.startswith(k) or k.startswith(".".join(key))), None)
+            at = marks.key.get((section, owner)) if owner else None
+            line, col = at if at else (1, 1)
+            text = i.message.split(" [from --set ")[0]
+            msg = f"{text} (in the run with {', '.join(overrides)})"
+            issues.append(Issue(str(p), line, col, f"{section}.{owner or i.path}", msg))
+        if len(issues) >= MAX_ISSUES:
+            break
+    return issues
+
+
+def load_sweep(path: str | Path) -> tuple[SweepConfig, Path]:
+    """Read and validate a sweep file; returns it and the base scenario's file.
+
+    Every run's scenario is validated too, so a bad value in ``grid`` is an error here, before
+    anything runs, located in the sweep file.
+    """
+    sweep = read_sweep(path)
+    issues = located_run_issues(sweep, check_runs(sweep.source,
+                                                  distinct_overrides(sweep.config)))
     if issues:
         raise ScenarioError(issues)
-    return cfg, source
+    return sweep.config, sweep.source
 
 
 SWEEP_FILES = ("sweep.resolved.yaml", "results.csv", "results.parquet")
@@ -300,7 +348,8 @@ def run_sweep(path: str | Path, out: str | Path, *, workers: int | None = None,
               scheduler: str | None = None, force: bool = False, keep_runs: bool = True,
               resume: bool = False,
               on_result: Callable[[int, int], None] | None = None,
-              loaded: tuple[SweepConfig, Path] | None = None) -> Path:
+              loaded: tuple[SweepConfig, Path] | None = None,
+              check_on_workers: bool = False) -> Path:
     """Run a sweep file and write ``results.csv`` and ``results.parquet`` into ``out``.
 
     Parameters
@@ -321,6 +370,13 @@ def run_sweep(path: str | Path, out: str | Path, *, workers: int | None = None,
     loaded : (SweepConfig, Path), optional
         What ``load_sweep(path)`` returned, when the caller has validated the sweep already
         (the CLI, to report bad input before it prints anything else): not validated again.
+    check_on_workers : bool
+        Where local workers fork from the server (:func:`start_worker_server`) and not
+        ``resume``: read the sweep file here but let the cluster's workers load every run's
+        scenario (the check :func:`load_sweep` makes, the same errors raised here, before the
+        output folder is touched or any run starts). The workers import the simulator anyway;
+        this process then need not, which takes seconds off the sweep's start
+        (docs/performance.md, "Sweeps"). Elsewhere ignored.
 
     Returns
     -------
@@ -333,27 +389,63 @@ def run_sweep(path: str | Path, out: str | Path, *, workers: int | None = None,
         On SIGINT/SIGTERM (KeyboardInterrupt, or the CLI's own interrupt), after writing the
         finished rows.
     """
+    import contextlib
+
     from acomms_sim.outdir import claim
 
-    if scheduler is None:
-        start_worker_server()  # its imports overlap the validation below
-    cfg, source = loaded if loaded is not None else load_sweep(path)
-    out_dir = Path(out)
-    lock = claim(out_dir, force=force or resume, owned=() if resume else (*SWEEP_FILES, JOURNAL))
-    try:
-        kept = _kept_rows(out_dir, cfg, source, len(expand(cfg))) if resume else {}
-        return _run_sweep(cfg, source, out_dir, workers=workers, scheduler=scheduler,
-                          keep_runs=keep_runs, kept=kept, on_result=on_result)
-    finally:
-        lock.release()
+    forking = scheduler is None and start_worker_server()  # its imports overlap validation
+    sweep = (read_sweep(path) if check_on_workers and forking and not resume
+             and loaded is None else None)
+    if sweep is not None:
+        cfg, source = sweep.config, sweep.source
+    else:
+        cfg, source = loaded if loaded is not None else load_sweep(path)
+    with contextlib.ExitStack() as stack:
+        client = None
+        if sweep is not None:
+            client = _client(None, workers, stack)
+            _check_on(client, sweep, workers or os.cpu_count() or 1)
+        out_dir = Path(out)
+        lock = claim(out_dir, force=force or resume,
+                     owned=() if resume else (*SWEEP_FILES, JOURNAL))
+        try:
+            kept = _kept_rows(out_dir, cfg, source, len(expand(cfg))) if resume else {}
+            return _run_sweep(cfg, source, out_dir, workers=workers, scheduler=scheduler,
+                              keep_runs=keep_runs, kept=kept, on_result=on_result,
+                              client=client, stack=stack)
+        finally:
+            lock.release()
+
+
+def _check_on(client: Any, sweep: SweepFile, n: int) -> None:
+    """:func:`load_sweep`'s validation of every run's scenario, by the cluster's workers (in
+    ``n`` parts, in order): the same errors, raised here."""
+    todo = distinct_overrides(sweep.config)
+    size = -(-len(todo) // n)
+    parts = [todo[k:k + size] for k in range(0, len(todo), size)]
+    failed = [f for part in client.gather([
+        client.submit(check_runs, str(sweep.source), part, pure=False) for part in parts])
+        for f in part]
+    issues = located_run_issues(sweep, failed)
+    if issues:
+        raise ScenarioError(issues)
+
+
+def _client(scheduler: str | None, workers: int | None, stack: Any) -> Any:
+    """A Dask client of ``scheduler``, or of a new local cluster, closed by ``stack`` (the
+    client first, then the cluster and its start method)."""
+    from dask.distributed import Client
+
+    client = Client(scheduler) if scheduler is not None else Client(
+        _local_cluster(workers, stack))
+    stack.callback(client.close)
+    return client
 
 
 def _local_cluster(workers: int | None, stack: Any) -> Any:
     """A local cluster of ``workers`` processes (default: the cores), one thread each, that
     fork from the server of :func:`start_worker_server` (its start method held in ``stack``
     while the cluster lives, so a restarted worker forks too)."""
-    import os
-
     import dask
     from dask.distributed import LocalCluster
 
@@ -367,11 +459,12 @@ def _local_cluster(workers: int | None, stack: Any) -> Any:
 
 def _run_sweep(cfg: SweepConfig, source: Path, out_dir: Path, *, workers: int | None,
                scheduler: str | None, keep_runs: bool, kept: dict[int, dict[str, Any]],
-               on_result: Callable[[int, int], None] | None) -> Path:
-    import contextlib
-
+               on_result: Callable[[int, int], None] | None, client: Any,
+               stack: Any) -> Path:
+    """The runs not in ``kept``, on ``client`` (if None, one made when there are runs to do,
+    into ``stack``, which is closed before the results are written)."""
     import yaml
-    from dask.distributed import Client, as_completed
+    from dask.distributed import as_completed
 
     from acomms_sim.outdir import dumps_strict, write_text_atomic
 
@@ -387,19 +480,17 @@ def _run_sweep(cfg: SweepConfig, source: Path, out_dir: Path, *, workers: int | 
     todo = [s for s in specs if s.index not in rows]
     if on_result is not None and rows:
         on_result(len(rows), len(specs))
-    client: Any = None
-    stack = contextlib.ExitStack()
     try:
         if todo:
-            if scheduler is not None:
-                client = Client(scheduler)
-            else:
-                client = Client(_local_cluster(workers, stack))
+            if client is None:
+                client = _client(scheduler, workers, stack)
             futures = {client.submit(run_one, str(source), s.overrides, s.seed,
                                      run_dirs[s.index], pure=False): s for s in todo}
-            for fut in as_completed(futures):
+            # with_results: each row is fetched by Dask's event loop as its run finishes, not
+            # by a round trip of this thread's own per future
+            for fut, result in as_completed(futures, with_results=True):
                 spec = futures[fut]
-                row = {**spec.point_values, "seed": spec.seed, **fut.result(),
+                row = {**spec.point_values, "seed": spec.seed, **result,
                        "run": spec.index, "run_dir": run_dirs[spec.index]}
                 rows[spec.index] = row
                 journal.write(dumps_strict(row) + "\n")
@@ -415,9 +506,7 @@ def _run_sweep(cfg: SweepConfig, source: Path, out_dir: Path, *, workers: int | 
         raise SweepInterrupted(len(rows), len(specs)) from None
     finally:
         journal.close()
-        if client is not None:
-            client.close()
-        stack.close()  # the local cluster, then the start method
+        stack.close()  # the client, the local cluster, then the start method
     return _write_results(cfg, rows, out_dir)
 
 

@@ -148,3 +148,63 @@ def test_run_sweep_given_a_loaded_sweep_does_not_validate_it_again(tmp_path, mon
     rows = (tmp_path / "out" / "results.csv").read_text(encoding="utf-8").splitlines()
     assert out == tmp_path / "out" / "results.parquet" and len(rows) == 2
     assert ",ok," in rows[1]
+
+
+class _HereClient:
+    """A stand-in for a Dask client that runs each task at once, in this process."""
+
+    def __init__(self) -> None:
+        self.parts: list[list[tuple[str, ...]]] = []
+
+    def submit(self, fn, source, part, pure=False):
+        self.parts.append(part)
+        return fn(source, part)
+
+    def gather(self, results):
+        return list(results)
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 7])
+def test_validation_in_parts_gives_load_sweep_s_errors(tmp_path, n):
+    # 30 runs with a bad byte rate: load_sweep stops at 20 errors; split into n parts (as the
+    # workers get them) the same 20, in the same order, located at grid.comms.byte_rate
+    from acomms_sim.scenario import ScenarioError
+    from acomms_sim.sweep import MAX_ISSUES, _check_on, load_sweep, read_sweep
+
+    p = tmp_path / "s.yaml"
+    p.write_text("version: 1\nbase: tdma-ring\ngrid:\n  comms.byte_rate: ["
+                 + ", ".join(str(-k) for k in range(1, 31)) + "]\n")
+    with pytest.raises(ScenarioError) as here:
+        load_sweep(p)
+    client = _HereClient()
+    with pytest.raises(ScenarioError) as parts:
+        _check_on(client, read_sweep(p), n)
+    assert len(here.value.issues) == MAX_ISSUES == 20
+    assert parts.value.issues == here.value.issues
+    assert [len(q) for q in client.parts] == [len(q) for q in
+                                              [list(range(30))[k:k + -(-30 // n)]
+                                               for k in range(0, 30, -(-30 // n))]]
+    first = here.value.issues[0]
+    assert (first.line, first.col, first.path) == (4, 3, "grid.comms.byte_rate")
+    assert "comms.byte_rate=-1)" in first.message
+
+
+def test_the_cli_reports_a_bad_run_before_it_touches_the_folder(tmp_path):
+    # a sweep whose second grid value is bad, run by the command line on a local worker: the
+    # workers validate, the command prints load_sweep's located line, exits 2, and makes no
+    # output folder
+    from acomms_sim.scenario import ScenarioError
+    from acomms_sim.sweep import load_sweep
+
+    p = tmp_path / "s.yaml"
+    p.write_text("version: 1\nbase: tdma-ring\nset: {duration: 2}\n"
+                 "grid:\n  comms.byte_rate: [100, -5]\n")
+    with pytest.raises(ScenarioError) as info:
+        load_sweep(p)
+    out = subprocess.run([sys.executable, "-m", "acomms_sim", "sweep", str(p), "--out",
+                          str(tmp_path / "out"), "--workers", "1"], capture_output=True,
+                         text=True, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert out.returncode == 2
+    assert out.stderr == info.value.format() + "\n"
+    assert out.stderr.startswith(f"{p}:5:3: grid.comms.byte_rate: ")
+    assert not (tmp_path / "out").exists()

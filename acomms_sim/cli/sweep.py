@@ -66,12 +66,19 @@ def sweep_command(
         SweepMismatchError,
         expand,
         load_sweep,
+        read_sweep,
         run_sweep,
     )
 
+    # on local workers, they load every run's scenario (run_sweep's check_on_workers): this
+    # process checks only the sweep file's own schema here and never imports the simulator
+    loaded = None
     with user_errors():
-        loaded = load_sweep(target)
-    cfg = loaded[0]
+        if scheduler is None:
+            cfg = read_sweep(target).config
+        else:
+            loaded = load_sweep(target)
+            cfg = loaded[0]
     from acomms_sim.scenario.schema import default_out_dir  # never outside runs/
 
     out_dir = out if out is not None else default_out_dir(f"sweep-{cfg.name}")
@@ -94,7 +101,7 @@ def sweep_command(
         with user_errors():
             path = run_sweep(target, out_dir, workers=workers, scheduler=scheduler,
                              force=force, keep_runs=not no_runs, resume=resume, on_result=tick,
-                             loaded=loaded)
+                             loaded=loaded, check_on_workers=scheduler is None)
     except (OutputError, SweepMismatchError) as exc:
         raise fail(f"error: {exc}") from None
     except SweepInterrupted as exc:
