@@ -4,7 +4,8 @@ Lives here: ``Pinger`` (world side: each vehicle's fix of the target relative to
 Gaussian noise of ``sensing.pinger_noise_m`` per axis, from the ``pinger`` stream) and
 ``TargetTracker`` (agent side: a constant-velocity Kalman filter, filterpy ``KalmanFilter``,
 acceleration noise ``estimation.target_process_noise``, fed with the fixes at the agent's
-navigated position). Not here: the target's motion (``acomms_sim.target``).
+navigated position; its update is filterpy's arithmetic compiled,
+``control.compiled.joseph_update``). Not here: the target's motion (``acomms_sim.target``).
 """
 
 from __future__ import annotations
@@ -70,6 +71,10 @@ class TargetTracker:
         self.t = 0.0
         self.q = process_noise
         self._fq = {} if fq_cache is None else fq_cache
+        # compiled (imported here: importing the agent package should not load numba)
+        from acomms_sim.agent.control.compiled import joseph_update
+
+        self._joseph = joseph_update
 
     def predict_to(self, t: float) -> None:
         """Predict the track to ``t`` (nothing if it is there already)."""
@@ -86,7 +91,10 @@ class TargetTracker:
     def update(self, t: float, position: NDArray[np.float64]) -> None:
         """Fuse a fix of the target's world position (3,) taken at ``t``."""
         self.predict_to(t)
-        self.kf.update(np.asarray(position, dtype=np.float64).reshape(3, 1))
+        # filterpy's KalmanFilter.update arithmetic (Joseph form), compiled, in place
+        kf = self.kf
+        z = np.asarray(position, dtype=np.float64)
+        self._joseph(kf.x, kf.P, z - kf.x[:3, 0], kf.H, kf.R)
 
     def estimate(self, t: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """The target's position and velocity at ``t`` (predicted there)."""

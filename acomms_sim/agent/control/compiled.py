@@ -14,7 +14,9 @@ kept on the gains) and the kernels, each one call for every agent or filter at o
   prioritised-saturation factor and the thruster clip differentiated where they are smooth),
   then ``P = F P F' + Q`` in place;
 - ``moving_setpoints``: the set-points moving with the target (``planner.moving_setpoint``);
-- ``gauss_markov``: a block of the navigation errors' recursion (``navigation.py``).
+- ``gauss_markov``: a block of the navigation errors' recursion (``navigation.py``);
+- ``joseph_update``, ``delayed_update``: the estimators' measurement update
+  (``estimation/bank.py``).
 
 Not here: the readable numpy forms, which are the specification (``lqr.lqr_thrust``,
 ``rigid_body.rhs``, ``integrators.advance``, ``estimation.closed_loop.closed_loop_step`` with its
@@ -45,7 +47,8 @@ from acomms_sim.agent.dynamics.integrators import MAX_EULER_LAMBDA_H, MAX_STABLE
 from acomms_sim.agent.dynamics.params import VehicleParams
 from acomms_sim.agent.dynamics.rigid_body import polynomial_form
 
-__all__ = ["LawConstants", "advance_plant", "closed_loop_predict", "gauss_markov", "kernel_args",
+__all__ = ["LawConstants", "advance_plant", "closed_loop_predict", "gauss_markov",
+           "delayed_update", "joseph_update", "kernel_args",
            "law_constants", "moving_setpoints", "patterns", "plant_step", "predict_closed_loop",
            "warm_up"]
 
@@ -403,6 +406,142 @@ def moving_setpoints(ref: _F64, slot: _F64, vel: _F64, face: _F64, lead: _F64,
         ref[i, 6] = c * vel[i, 0] + s * vel[i, 1]
         ref[i, 7] = -s * vel[i, 0] + c * vel[i, 1]
         ref[i, 8] = vel[i, 2]
+
+
+@_jit
+def _inverse(S: _F64) -> _F64:
+    """The inverse of a small matrix (Gauss-Jordan elimination with partial pivoting: LU's
+    arithmetic, as ``scipy.linalg.inv``'s, to rounding)."""
+    k = S.shape[0]
+    A = S.copy()
+    out = np.eye(k)
+    for c in range(k):
+        p = c
+        for r in range(c + 1, k):
+            if abs(A[r, c]) > abs(A[p, c]):
+                p = r
+        if p != c:
+            for j in range(k):
+                A[c, j], A[p, j] = A[p, j], A[c, j]
+                out[c, j], out[p, j] = out[p, j], out[c, j]
+        d = A[c, c]
+        for j in range(k):
+            A[c, j] /= d
+            out[c, j] /= d
+        for r in range(k):
+            if r != c:
+                f = A[r, c]
+                if f != 0.0:
+                    for j in range(k):
+                        A[r, j] -= f * A[c, j]
+                        out[r, j] -= f * out[c, j]
+    return out
+
+
+@_jit
+def delayed_update(x: _F64, P: _F64, z: _F64, delay: float, r: float, bounds: _F64) -> None:
+    """An estimator's update with a delayed position ``z`` (3,) in place (``x`` (n, 1), ``P``
+    (n, n)): ``h`` and ``H`` of ``estimation.motion.delayed_position_h`` (n = 6, constant
+    velocity: ``p - delay v``) or ``estimation.closed_loop.delayed_position_h12`` (n = 12:
+    ``p - delay (Rz(psi) [u, v], w)``), ``R = r I``, ``joseph_update``, then the state
+    clipped to ``bounds`` (n,) if any are given (``closed_loop.constrain``)."""
+    n = x.shape[0]
+    H = np.zeros((3, n))
+    h = np.empty(3)
+    for a in range(3):
+        H[a, a] = 1.0
+    if n == 6:
+        for a in range(3):
+            H[a, 3 + a] = -delay
+            h[a] = x[a, 0] - delay * x[3 + a, 0]
+    else:
+        psi, u, v, w = x[5, 0], x[6, 0], x[7, 0], x[8, 0]
+        c, s = math.cos(psi), math.sin(psi)
+        h[0] = x[0, 0] - delay * (c * u - s * v)
+        h[1] = x[1, 0] - delay * (s * u + c * v)
+        h[2] = x[2, 0] - delay * w
+        H[0, 5] = -delay * (-s * u - c * v)
+        H[1, 5] = -delay * (c * u - s * v)
+        H[0, 6], H[0, 7] = -delay * c, delay * s
+        H[1, 6], H[1, 7] = -delay * s, -delay * c
+        H[2, 8] = -delay
+    y = np.empty(3)
+    for a in range(3):
+        y[a] = z[a] - h[a]
+    R = np.zeros((3, 3))
+    for a in range(3):
+        R[a, a] = r
+    joseph_update(x, P, y, H, R)
+    if bounds.shape[0]:
+        for c in range(n):
+            x[c, 0] = min(max(x[c, 0], -bounds[c]), bounds[c])
+
+
+@_jit
+def joseph_update(x: _F64, P: _F64, y: _F64, H: _F64, R: _F64) -> None:
+    """The EKF's measurement update in place, as ``filterpy.kalman.ExtendedKalmanFilter.update``
+    computes it: ``S = H P H' + R``, ``K = P H' S^-1``, ``x = x + K y`` (``y``, (k,): the
+    innovation ``z - h(x)``), and the Joseph form ``P = (I - K H) P (I - K H)' + K R K'``
+    (Bucy & Joseph 1968; Bar-Shalom, Li & Kirubarajan 2001, 5.2.3). ``x`` (n, 1), ``P``
+    (n, n), ``H`` (k, n), ``R`` (k, k); each sum in ascending order of its index."""
+    n, k = P.shape[0], H.shape[0]
+    PHT = np.zeros((n, k))
+    for r in range(n):
+        for c in range(k):
+            acc = 0.0
+            for q in range(n):
+                acc += P[r, q] * H[c, q]
+            PHT[r, c] = acc
+    S = np.empty((k, k))
+    for r in range(k):
+        for c in range(k):
+            acc = 0.0
+            for q in range(n):
+                acc += H[r, q] * PHT[q, c]
+            S[r, c] = acc + R[r, c]
+    SI = _inverse(S)
+    K = np.zeros((n, k))
+    for r in range(n):
+        for c in range(k):
+            acc = 0.0
+            for q in range(k):
+                acc += PHT[r, q] * SI[q, c]
+            K[r, c] = acc
+    for r in range(n):
+        acc = 0.0
+        for q in range(k):
+            acc += K[r, q] * y[q]
+        x[r, 0] = x[r, 0] + acc
+    A = np.empty((n, n))  # I - K H
+    for r in range(n):
+        for c in range(n):
+            acc = 0.0
+            for q in range(k):
+                acc += K[r, q] * H[q, c]
+            A[r, c] = (1.0 if r == c else 0.0) - acc
+    AP = np.empty((n, n))
+    for r in range(n):
+        for c in range(n):
+            acc = 0.0
+            for q in range(n):
+                acc += A[r, q] * P[q, c]
+            AP[r, c] = acc
+    KR = np.empty((n, k))
+    for r in range(n):
+        for c in range(k):
+            acc = 0.0
+            for q in range(k):
+                acc += K[r, q] * R[q, c]
+            KR[r, c] = acc
+    for r in range(n):
+        for c in range(n):
+            acc = 0.0
+            for q in range(n):
+                acc += AP[r, q] * A[c, q]
+            acc2 = 0.0
+            for q in range(k):
+                acc2 += KR[r, q] * K[c, q]
+            P[r, c] = acc + acc2
 
 
 @_jit
@@ -1105,3 +1244,7 @@ def warm_up(c: LawConstants) -> None:
     moving_setpoints(x, np.zeros((2, 3)), np.zeros((2, 3)), np.ones((2, 3)), lead, x[:, 5])
     moving_setpoints(x, np.zeros((2, 3)), np.zeros((2, 3)), np.ones((2, 3)), lead, lead)
     gauss_markov(np.zeros((2, 3)), np.zeros((1, 2, 3)), 0.5, 0.5, np.empty((1, 2, 3)))
+    joseph_update(np.zeros((2, 1)), np.eye(2), np.zeros(1), np.ones((1, 2)), np.eye(1))
+    for n in (6, 12):
+        delayed_update(np.zeros((n, 1)), np.eye(n), np.zeros(3), 0.1, 1.0, np.zeros(0))
+        delayed_update(np.zeros((n, 1)), np.eye(n), np.zeros(3), 0.1, 1.0, np.ones(n))

@@ -26,9 +26,11 @@ the owner's own navigated position ``p_o``.
 Batched prediction. The filters' states and covariances live in two arrays of the bank,
 ``X`` (m, 6, 1) and ``P`` (m, 6, 6), and each filter's ``x`` and ``P`` are views of its rows, so
 one matrix product predicts every filter of the bank: the same ``x = F x``,
-``P = F P F' + Q`` as ``ExtendedKalmanFilter.predict``, in one numpy call instead of m. After
-an update (filterpy's, with its Joseph-form covariance) the new state is written back into the
-arrays and the views restored.
+``P = F P F' + Q`` as ``ExtendedKalmanFilter.predict``, in one numpy call instead of m. An update
+is filterpy's ``ExtendedKalmanFilter.update`` arithmetic (its Joseph-form covariance), compiled
+and in place in the arrays (``control.compiled.joseph_update``: filterpy's numpy calls took
+about 100 us an update); a plug-in motion model's, and a range's, go through filterpy itself,
+the new state written back into the arrays and the views restored.
 """
 
 from __future__ import annotations
@@ -42,6 +44,7 @@ from filterpy.kalman import ExtendedKalmanFilter
 from numpy.typing import ArrayLike, NDArray
 
 from acomms_sim.agent.estimation.closed_loop import (
+    STATE_BOUNDS,
     constrain,
     delayed_position_H12,
     delayed_position_h12,
@@ -106,6 +109,11 @@ class EstimatorBank:
         self.last_update: dict[str, float] = {}
         self._steps = 0  # grid steps predicted so far (time = steps * dt)
         self._FQ: dict[int, tuple[NDArray[np.float64], NDArray[np.float64]]] = {}
+        # compiled (imported here: importing the agent package should not load numba)
+        from acomms_sim.agent.control.compiled import delayed_update
+
+        self._delayed_update = delayed_update
+        self._bounds = STATE_BOUNDS if motion_model == "closed_loop" else np.zeros(0)
         m = len(self.subjects)
         self.X = np.zeros((m, dim, 1))
         if self.model is not None:
@@ -204,22 +212,24 @@ class EstimatorBank:
         ekf = self.filters[subject]
         delay = max(self.t - t_msg, 0.0)
         z = np.asarray(position, dtype=float).reshape(3, 1)
-        R = np.eye(3) * (self.measurement_var + self.q * delay**3 / 3.0)
+        i = self._row[subject]
         if self.model is not None:
+            R = np.eye(3) * (self.measurement_var + self.q * delay**3 / 3.0)
             h, H = self.model.delayed_position(ekf.x[:, 0].copy(), delay)
             h = np.asarray(h, dtype=float).reshape(3, 1)
             ekf.update(z, lambda x: H, lambda x: h, R=R)
-        elif self.dim_x == 6:
-            H = delayed_position_H(delay)
-            ekf.update(z, lambda x: H, lambda x: delayed_position_h(x, delay), R=R)
+            self.X[i], self.P[i] = ekf.x, ekf.P
+            ekf.x, ekf.P = self.X[i], self.P[i]
+            if self.motion_model == "closed_loop":
+                constrain(self.X[i, :, 0][None, :])
         else:
-            ekf.update(z, lambda x: delayed_position_H12(x[:, 0], delay),
-                       lambda x: delayed_position_h12(x[:, 0], delay).reshape(3, 1), R=R)
-        i = self._row[subject]
-        self.X[i], self.P[i] = ekf.x, ekf.P
-        if self.motion_model == "closed_loop":
-            constrain(self.X[i, :, 0][None, :])
-        ekf.x, ekf.P = self.X[i], self.P[i]
+            # filterpy's update arithmetic (Joseph form) with the delayed position's h and H
+            # (``motion.delayed_position_h``, ``closed_loop.delayed_position_h12``) compiled,
+            # in place in the bank's arrays (the filters' views), clipped to STATE_BOUNDS
+            # for the closed-loop model: a few us instead of about 100
+            self._delayed_update(self.X[i], self.P[i], z[:, 0], delay,
+                                 self.measurement_var + self.q * delay**3 / 3.0,
+                                 self._bounds)
         self.last_update[subject] = t_msg
 
     def update_range(self, subject: str, range_m: float, t_range: float, t_now: float,

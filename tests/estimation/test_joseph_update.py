@@ -1,0 +1,70 @@
+"""The compiled measurement update is filterpy's ExtendedKalmanFilter.update."""
+
+from __future__ import annotations
+
+import numpy as np
+from filterpy.kalman import ExtendedKalmanFilter
+
+from acomms_sim.agent.control.compiled import joseph_update
+
+
+def test_a_scalar_update_by_hand():
+    # one state, P = 4, R = 1, H = 1, z - h = 2: S = 5, K = 0.8, x = 0.8 * 2 = 1.6,
+    # P = (1 - 0.8)^2 4 + 0.8^2 1 = 0.16 + 0.64 = 0.8 (= (1 - K) P, as it must be)
+    x, P = np.zeros((1, 1)), np.array([[4.0]])
+    joseph_update(x, P, np.array([2.0]), np.ones((1, 1)), np.eye(1))
+    assert np.isclose(x[0, 0], 1.6, rtol=0, atol=1e-15)
+    assert np.isclose(P[0, 0], 0.8, rtol=0, atol=1e-15)
+
+
+def test_it_is_filterpys_update():
+    rng = np.random.default_rng(3)
+    for n in (6, 12):
+        A = rng.normal(size=(n, n))
+        P0 = A @ A.T + n * np.eye(n)
+        x0 = rng.normal(size=(n, 1))
+        H = rng.normal(size=(3, n))
+        R = np.diag(rng.uniform(0.01, 0.5, 3))
+        z = rng.normal(size=(3, 1))
+        ekf = ExtendedKalmanFilter(dim_x=n, dim_z=3)
+        ekf.x, ekf.P = x0.copy(), P0.copy()
+        ekf.update(z, lambda x, H=H: H, lambda x, H=H: H @ x, R=R)
+        x, P = x0.copy(), P0.copy()
+        joseph_update(x, P, (z - H @ x0)[:, 0], H, R)
+        assert np.allclose(x, ekf.x, rtol=1e-12, atol=1e-12)
+        assert np.allclose(P, ekf.P, rtol=1e-12, atol=1e-12)
+
+
+def test_the_delayed_position_update_is_filterpys_with_the_models_h_and_H():
+    from acomms_sim.agent.control.compiled import delayed_update
+    from acomms_sim.agent.estimation.closed_loop import (
+        STATE_BOUNDS,
+        constrain,
+        delayed_position_H12,
+        delayed_position_h12,
+    )
+    from acomms_sim.agent.estimation.motion import delayed_position_H, delayed_position_h
+
+    rng = np.random.default_rng(4)
+    delay, r = 0.7, 0.05
+    for n in (6, 12):
+        A = rng.normal(size=(n, n))
+        P0 = A @ A.T * 0.1 + np.eye(n)
+        x0 = rng.normal(size=(n, 1)) * 0.5
+        z = rng.normal(size=(3, 1))
+        ekf = ExtendedKalmanFilter(dim_x=n, dim_z=3)
+        ekf.x, ekf.P = x0.copy(), P0.copy()
+        if n == 6:
+            ekf.update(z, lambda x: delayed_position_H(delay),
+                       lambda x: delayed_position_h(x, delay), R=np.eye(3) * r)
+            bounds = np.zeros(0)
+        else:
+            ekf.update(z, lambda x: delayed_position_H12(x[:, 0], delay),
+                       lambda x: delayed_position_h12(x[:, 0], delay).reshape(3, 1),
+                       R=np.eye(3) * r)
+            constrain(ekf.x[:, 0][None, :])
+            bounds = STATE_BOUNDS
+        x, P = x0.copy(), P0.copy()
+        delayed_update(x, P, z[:, 0], delay, r, bounds)
+        assert np.allclose(x, ekf.x, rtol=1e-12, atol=1e-12)
+        assert np.allclose(P, ekf.P, rtol=1e-12, atol=1e-12)
