@@ -68,3 +68,32 @@ def test_the_delayed_position_update_is_filterpys_with_the_models_h_and_H():
         delayed_update(x, P, z[:, 0], delay, r, bounds)
         assert np.allclose(x, ekf.x, rtol=1e-12, atol=1e-12)
         assert np.allclose(P, ekf.P, rtol=1e-12, atol=1e-12)
+
+
+def test_the_constant_velocity_prediction_is_filterpys():
+    # x = F x, P = F P F' + Q for a bank of filters at once, against filterpy's predict; and
+    # by hand for one axis' worth: x = (1, 2), F = [[1, 0.5], [0, 1]] -> (2, 2)
+    from filterpy.kalman import KalmanFilter
+
+    from acomms_sim.agent.control.compiled import linear_predict
+    from acomms_sim.agent.estimation.motion import constant_velocity_FQ
+
+    rng = np.random.default_rng(5)
+    F, Q = constant_velocity_FQ(0.35, 0.05)
+    m = 4
+    X = rng.normal(size=(m, 6, 1))
+    A = rng.normal(size=(m, 6, 6))
+    P = A @ np.transpose(A, (0, 2, 1)) + np.eye(6)
+    want = []
+    for i in range(m):
+        kf = KalmanFilter(dim_x=6, dim_z=3)
+        kf.x, kf.P, kf.F, kf.Q = X[i].copy(), P[i].copy(), F, Q
+        kf.predict()
+        want.append((kf.x, kf.P))
+    linear_predict(X, P, F, Q)
+    for i in range(m):
+        assert np.allclose(X[i], want[i][0], rtol=1e-13, atol=1e-13)
+        assert np.allclose(P[i], want[i][1], rtol=1e-13, atol=1e-13)
+    x1 = np.array([[[1.0], [2.0]]])
+    linear_predict(x1, np.zeros((1, 2, 2)), np.array([[1.0, 0.5], [0.0, 1.0]]), np.zeros((2, 2)))
+    assert x1.ravel().tolist() == [2.0, 2.0]

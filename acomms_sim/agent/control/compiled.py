@@ -15,8 +15,8 @@ kept on the gains) and the kernels, each one call for every agent or filter at o
   then ``P = F P F' + Q`` in place;
 - ``moving_setpoints``: the set-points moving with the target (``planner.moving_setpoint``);
 - ``gauss_markov``: a block of the navigation errors' recursion (``navigation.py``);
-- ``joseph_update``, ``delayed_update``: the estimators' measurement update
-  (``estimation/bank.py``).
+- ``joseph_update``, ``delayed_update``, ``linear_predict``: the estimators' measurement
+  update and the constant-velocity prediction (``estimation/bank.py``).
 
 Not here: the readable numpy forms, which are the specification (``lqr.lqr_thrust``,
 ``rigid_body.rhs``, ``integrators.advance``, ``estimation.closed_loop.closed_loop_step`` with its
@@ -48,7 +48,7 @@ from acomms_sim.agent.dynamics.params import VehicleParams
 from acomms_sim.agent.dynamics.rigid_body import polynomial_form
 
 __all__ = ["LawConstants", "advance_plant", "closed_loop_predict", "gauss_markov",
-           "delayed_update", "joseph_update", "kernel_args",
+           "delayed_update", "joseph_update", "kernel_args", "linear_predict",
            "law_constants", "moving_setpoints", "patterns", "plant_step", "predict_closed_loop",
            "warm_up"]
 
@@ -406,6 +406,36 @@ def moving_setpoints(ref: _F64, slot: _F64, vel: _F64, face: _F64, lead: _F64,
         ref[i, 6] = c * vel[i, 0] + s * vel[i, 1]
         ref[i, 7] = -s * vel[i, 0] + c * vel[i, 1]
         ref[i, 8] = vel[i, 2]
+
+
+@_jit
+def linear_predict(X: _F64, P: _F64, F: _F64, Q: _F64) -> None:
+    """``x = F x``, ``P = F P F' + Q`` for every filter of a bank in place: ``X`` (m, d, 1),
+    ``P`` (m, d, d) (the constant-velocity bank's prediction, ``estimation/bank.py``; what
+    filterpy's ``predict`` computes, each sum in ascending order of its index)."""
+    m, d = X.shape[0], X.shape[1]
+    xn = np.empty(d)
+    FP = np.empty((d, d))
+    for i in range(m):
+        for r in range(d):
+            acc = 0.0
+            for q in range(d):
+                acc += F[r, q] * X[i, q, 0]
+            xn[r] = acc
+        for r in range(d):
+            X[i, r, 0] = xn[r]
+        for r in range(d):
+            for c in range(d):
+                acc = 0.0
+                for q in range(d):
+                    acc += F[r, q] * P[i, q, c]
+                FP[r, c] = acc
+        for r in range(d):
+            for c in range(d):
+                acc = 0.0
+                for q in range(d):
+                    acc += FP[r, q] * F[c, q]
+                P[i, r, c] = acc + Q[r, c]
 
 
 @_jit
@@ -1245,6 +1275,7 @@ def warm_up(c: LawConstants) -> None:
     moving_setpoints(x, np.zeros((2, 3)), np.zeros((2, 3)), np.ones((2, 3)), lead, lead)
     gauss_markov(np.zeros((2, 3)), np.zeros((1, 2, 3)), 0.5, 0.5, np.empty((1, 2, 3)))
     joseph_update(np.zeros((2, 1)), np.eye(2), np.zeros(1), np.ones((1, 2)), np.eye(1))
+    linear_predict(np.zeros((2, 6, 1)), np.zeros((2, 6, 6)), np.eye(6), np.eye(6))
     for n in (6, 12):
         delayed_update(np.zeros((n, 1)), np.eye(n), np.zeros(3), 0.1, 1.0, np.zeros(0))
         delayed_update(np.zeros((n, 1)), np.eye(n), np.zeros(3), 0.1, 1.0, np.ones(n))

@@ -25,8 +25,9 @@ the owner's own navigated position ``p_o``.
 
 Batched prediction. The filters' states and covariances live in two arrays of the bank,
 ``X`` (m, 6, 1) and ``P`` (m, 6, 6), and each filter's ``x`` and ``P`` are views of its rows, so
-one matrix product predicts every filter of the bank: the same ``x = F x``,
-``P = F P F' + Q`` as ``ExtendedKalmanFilter.predict``, in one numpy call instead of m. An update
+one compiled call (``control.compiled.linear_predict``) predicts every filter of the bank: the
+same ``x = F x``, ``P = F P F' + Q`` as ``ExtendedKalmanFilter.predict``, in one call instead
+of m. An update
 is filterpy's ``ExtendedKalmanFilter.update`` arithmetic (its Joseph-form covariance), compiled
 and in place in the arrays (``control.compiled.joseph_update``: filterpy's numpy calls took
 about 100 us an update); a plug-in motion model's, and a range's, go through filterpy itself,
@@ -110,9 +111,9 @@ class EstimatorBank:
         self._steps = 0  # grid steps predicted so far (time = steps * dt)
         self._FQ: dict[int, tuple[NDArray[np.float64], NDArray[np.float64]]] = {}
         # compiled (imported here: importing the agent package should not load numba)
-        from acomms_sim.agent.control.compiled import delayed_update
+        from acomms_sim.agent.control.compiled import delayed_update, linear_predict
 
-        self._delayed_update = delayed_update
+        self._delayed_update, self._linear_predict = delayed_update, linear_predict
         self._bounds = STATE_BOUNDS if motion_model == "closed_loop" else np.zeros(0)
         m = len(self.subjects)
         self.X = np.zeros((m, dim, 1))
@@ -177,9 +178,8 @@ class EstimatorBank:
             return
         F, Q = self._fq(n)
         # n predictions of dt in one (exact for this model, see motion.py), for every filter
-        # at once (the module docstring): in place, so the filters' views stay valid
-        self.X[...] = F @ self.X
-        self.P[...] = F @ self.P @ F.T + Q
+        # at once (the module docstring), compiled: in place, so the filters' views stay valid
+        self._linear_predict(self.X, self.P, F, Q)
         self._steps = target
 
     def apply_step(self, x_next: NDArray[np.float64], F: NDArray[np.float64]) -> None:
