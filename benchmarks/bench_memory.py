@@ -13,6 +13,11 @@ and what a run holds in memory does not depend on the estimator (the same rows a
 The target (issue 12): at most 500 MB for the hour, and no growth with the run's length: the
 60-minute peak within 10 % of the 10-minute one.
 
+Before the measured runs, a warm-up: the same run for 5 simulated seconds (with the plots if
+``--plots``), its peak printed but not counted, so that numba's cache of compiled kernels is
+warm (a run that compiles them peaks some 150 MB higher: docs/performance.md) and the
+measured runs are the ones a user makes after the first.
+
 With ``--plots`` the run draws its PNGs too (after the simulation, in the same process: the
 peak is the larger of the run's and the drawing's). ``--plot-only`` draws the PNGs of runs
 already in ``--keep DIR`` (``acomms-sim plot RUN -o RUN/plots``, each in a fresh process) and
@@ -104,6 +109,13 @@ def main() -> None:
           f"{' '.join(overrides)}")
     tmp = tempfile.TemporaryDirectory()
     base = args.keep or Path(tmp.name)
+    if not args.plot_only:  # numba's kernels compiled and cached before anything is measured
+        warm = base / "warm-up"
+        t0 = time.perf_counter()
+        r = finish(start(args.scenario, args.agents, 5.0 / 60.0, warm, args.plots, overrides),
+                   warm, t0)
+        print(f"warm-up (5 s, not counted): peak RSS {r['rss_mb']:.0f} MB; wall "
+              f"{r['wall_s']:.0f} s", flush=True)
     peaks = []
     outs = [base / f"{minutes:g}min" for minutes in args.minutes]
     running: dict[float, tuple[subprocess.Popen[str], float]] = {}

@@ -83,6 +83,11 @@ def _runs_at_least(mask: NDArray[np.bool_], t: NDArray[np.float64], min_len: flo
     return out
 
 
+ADD_SAMPLES = 256
+"""Samples ``FormationAccumulator.add`` works on at once (for 24 agents: 276 pairs, so some
+5 MB of separations at a time)."""
+
+
 class FormationAccumulator:
     """The ``formation`` section of metrics.json, fed a stretch of samples at a time, so that a
     run need not hold its states (see the module docstring for the definitions).
@@ -131,7 +136,16 @@ class FormationAccumulator:
     def add(self, t: NDArray[np.float64], pos: NDArray[np.float64],
             target: NDArray[np.float64]) -> None:
         """Samples at times ``t`` (k,), in order: agent positions ``pos`` (k, n, 3) and the
-        target's ``target`` (k, 3)."""
+        target's ``target`` (k, 3).
+
+        Taken :data:`ADD_SAMPLES` samples at a time (the same figures, as for any pieces):
+        the pairs' separations of a row group's 2,621 samples of 24 agents at once were
+        three (k, 276, 3) arrays, 52 MB, the run's largest passing allocation."""
+        for k in range(0, len(t), ADD_SAMPLES):
+            self._add(t[k:k + ADD_SAMPLES], pos[k:k + ADD_SAMPLES], target[k:k + ADD_SAMPLES])
+
+    def _add(self, t: NDArray[np.float64], pos: NDArray[np.float64],
+             target: NDArray[np.float64]) -> None:
         if len(t) == 0:
             return
         n = self.n

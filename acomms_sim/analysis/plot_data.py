@@ -68,26 +68,21 @@ def table_batches(path: str | os.PathLike[str], columns: Sequence[str] | None = 
     pandas.DataFrame
         The rows in file order.
     """
-    import pyarrow as pa
     import pyarrow.parquet as pq
+
+    from acomms_sim.trace.tables import system_memory_pool
 
     # The system allocator, one thread, no whole-row-group prefetch: arrow's default pool
     # (mimalloc) keeps the freed blocks of every reader thread, some 50-70 MB more resident
     # memory over a table of 20 M rows (the trace reader does the same, trace/read.py).
-    previous = pa.default_memory_pool()
-    pa.set_memory_pool(pa.system_memory_pool())
-    try:
-        with pq.ParquetFile(path, pre_buffer=False) as pf:
-            for batch in pf.iter_batches(batch_size=batch_rows, use_threads=False,
-                                         columns=list(columns) if columns is not None
-                                         else None):
-                frame = batch.to_pandas()
-                for name in frame.columns if strings else ():
-                    if isinstance(frame[name].dtype, pd.CategoricalDtype):
-                        frame[name] = frame[name].astype(str)
-                yield frame
-    finally:
-        pa.set_memory_pool(previous)
+    with system_memory_pool(), pq.ParquetFile(path, pre_buffer=False) as pf:
+        for batch in pf.iter_batches(batch_size=batch_rows, use_threads=False,
+                                     columns=list(columns) if columns is not None else None):
+            frame = batch.to_pandas()
+            for name in frame.columns if strings else ():
+                if isinstance(frame[name].dtype, pd.CategoricalDtype):
+                    frame[name] = frame[name].astype(str)
+            yield frame
 
 
 def whole_times(batches: Iterable[pd.DataFrame]) -> Iterator[pd.DataFrame]:

@@ -119,10 +119,7 @@ def _save(plt: Any, fig: Any, out: str | os.PathLike[str], dpi: int) -> None:
     """Write and close a figure, the layout's renderer let go first: Agg keeps one
     canvas-sized renderer (``tight_layout``'s, at the figure's dpi), and saving at another
     dpi makes a second one, both alive at once (22 and 27 MB for comms.png of 24 agents)."""
-    canvas = fig.canvas
-    if getattr(canvas, "_lastKey", None) is not None and hasattr(canvas, "renderer"):
-        del canvas.renderer
-        canvas._lastKey = None
+    _forget_renderer(fig)
     fig.savefig(out, dpi=dpi)
     plt.close(fig)
 
@@ -591,7 +588,10 @@ def plot_comms(run: str | os.PathLike[str], out: str | os.PathLike[str], *,
     the largest age of its information about each sender in each window, against time.
 
     The trace is read a batch at a time and the windows' counts and ages accumulated as it
-    goes (``plot_data.CommsWindows``)."""
+    goes (``plot_data.CommsWindows``). The figure has two axes per receiver (48 for 24
+    agents, each with its ticks and a legend: 110-120 MB drawn whole), so its rows are made,
+    measured or drawn, and let go one at a time (``_RowByRow``): the same PNG as the whole
+    figure laid out with ``tight_layout`` and saved, pixel for pixel."""
     from matplotlib.ticker import FuncFormatter, LogLocator
 
     from acomms_sim.trace.read import read_batches
@@ -614,11 +614,22 @@ def plot_comms(run: str | os.PathLike[str], out: str | os.PathLike[str], *,
     heard = comms_windows(run, nodes, edges, per_window=20)  # 20 age samples per window
     release_memory()  # the trace reader's buffers, before the figure's
     receivers = heard.receivers() or nodes[:1]
-    fig, axes = plt.subplots(len(receivers), 2, figsize=(12, 1.9 * len(receivers) + 1.4),
-                             sharex=True, squeeze=False)
+    fig = plt.figure(figsize=(12, 1.9 * len(receivers) + 1.4))
+    grid = fig.add_gridspec(len(receivers), 2)
     lane_h = 0.8
-    for row, dst in enumerate(receivers):
-        ax1, ax2 = axes[row]
+    full = f"one per {period:g} s broadcast" if period else "1 per s"
+
+    def make_row(row: int) -> list[Any]:
+        """Row ``row``'s two axes, as ``plt.subplots(n, 2, sharex=True)`` would have them
+        once drawn (the inner rows' x tick labels hidden, the x range set on each)."""
+        dst = receivers[row]
+        ax1, ax2 = fig.add_subplot(grid[row, 0]), fig.add_subplot(grid[row, 1])
+        for ax in (ax1, ax2):  # what sharex=True does (Axes._label_outer_xaxis)
+            if row > 0:
+                ax.xaxis.set_tick_params(which="both", labeltop=False)
+            if row < len(receivers) - 1:
+                ax.xaxis.set_tick_params(which="both", labelbottom=False)
+                ax.xaxis.offsetText.set_visible(False)
         senders = [n for n in nodes if n != dst]
         for lane, src in enumerate(senders):
             rate = heard.rate(dst, src)
@@ -648,18 +659,147 @@ def plot_comms(run: str | os.PathLike[str], out: str | os.PathLike[str], *,
         ax1.grid(alpha=0.3, axis="x")
         ax2.grid(alpha=0.3)
         _dropout_bars(ax2, header, colours, hearing=dst)
-    axes[-1, 0].set_xlabel("t (s)")
-    axes[-1, 1].set_xlabel("t (s)")
-    axes[0, 0].set_xlim(0.0, edges[-1])
-    full = f"one per {period:g} s broadcast" if period else "1 per s"
-    axes[0, 0].set_title(f"deliveries per s, by generation time, {window_s:g} s windows\n"
-                         f"(one lane per sender; a full lane, dotted, = {full})", fontsize=9)
-    axes[0, 1].set_title(f"largest age of the newest position received, per {window_s:g} s"
-                         "\n(log scale; grows while a sender is silent)", fontsize=9)
+        if row == len(receivers) - 1:
+            ax1.set_xlabel("t (s)")
+            ax2.set_xlabel("t (s)")
+        for ax in (ax1, ax2):
+            ax.set_xlim(0.0, edges[-1])
+        if row == 0:
+            ax1.set_title(f"deliveries per s, by generation time, {window_s:g} s windows\n"
+                          f"(one lane per sender; a full lane, dotted, = {full})", fontsize=9)
+            ax2.set_title(f"largest age of the newest position received, per {window_s:g} s"
+                          "\n(log scale; grows while a sender is silent)", fontsize=9)
+        return [ax1, ax2]
+
     fig.suptitle(f"{header.get('scenario', run.name)}: what each agent hears")
-    fig.tight_layout()
-    _save(plt, fig, out, dpi=110)
+    rows = _RowByRow(fig, make_row, len(receivers))
+    rows.tight_layout()
+    rows.save(plt, out, dpi=110)
     return Path(out)
+
+
+ROW_BY_ROW = True
+"""comms.png's rows made, measured and drawn one at a time (``_RowByRow``); False makes the
+whole figure at once, as before (the same PNG, byte for byte: tested)."""
+
+
+class _RowByRow:
+    """A figure of many rows of axes made, measured or drawn, and let go one row at a time,
+    so that only one row's artists (its ticks, labels and legends) are alive at once.
+
+    ``make_row(k)`` adds row k's axes to ``fig`` (from one ``GridSpec``) with everything on
+    them; it must give the same axes each time it is called. ``tight_layout`` finds the
+    subplot parameters ``fig.tight_layout()`` would with every row present: matplotlib's own
+    computation (``matplotlib._tight_layout.get_tight_layout_figure``), fed each axes' tight
+    box as measured with only its row present (what it measures of an axes depends on that
+    axes alone). ``save`` writes the PNG with ``Figure.savefig``, the figure's drawing done
+    as ``Figure.draw`` does it (its background, its axes in order, then its other artists
+    by z-order), a row at a time. Without ``matplotlib._tight_layout`` (a private module),
+    the figure is made whole and laid out as usual."""
+
+    def __init__(self, fig: Any, make_row: Any, n: int) -> None:
+        self.fig, self.make_row, self.n = fig, make_row, n
+        import importlib
+
+        try:
+            tight: Any = importlib.import_module("matplotlib._tight_layout")
+        except ImportError:  # pragma: no cover - a matplotlib without it: the whole figure
+            tight = None
+        self._layout: Any = (getattr(tight, "get_tight_layout_figure", None)
+                             if ROW_BY_ROW else None)
+        if self._layout is None:
+            for k in range(n):
+                make_row(k)
+
+    def tight_layout(self) -> None:
+        """``fig.tight_layout()`` as with every row present (nothing when it would not
+        apply: matplotlib warns, as then)."""
+        from contextlib import nullcontext
+
+        from matplotlib import artist
+
+        fig = self.fig
+        if self._layout is None:
+            fig.tight_layout()
+            return
+        # text is measured at the figure's dpi whatever the canvas' size: a 1-pixel canvas
+        # measures what the figure-sized one would (22 MB at 100 dpi for 24 agents)
+        from matplotlib.backends.backend_agg import RendererAgg
+
+        renderer = RendererAgg(1, 1, fig.dpi)
+        boxes: list[_Measured] = []
+        specs = []
+        with getattr(renderer, "_draw_disabled", nullcontext)():
+            for k in range(self.n):
+                axes = self.make_row(k)
+                for ax in axes:
+                    boxes.append(_Measured(artist._get_tightbbox_for_layout_only(  # type: ignore[attr-defined]
+                        ax, renderer), ax.get_visible()))
+                    specs.append(ax.get_subplotspec().get_topmost_subplotspec())
+                for ax in axes:
+                    fig.delaxes(ax)
+                del axes, ax
+            kwargs = self._layout(fig, boxes, specs, renderer, pad=1.08, h_pad=None,
+                                  w_pad=None, rect=(0, 0, 1, 1))
+        if kwargs:
+            fig.subplots_adjust(**kwargs)
+
+    def save(self, plt: Any, out: str | os.PathLike[str], dpi: int) -> None:
+        """Write the PNG (``Figure.savefig`` at ``dpi``), drawing a row at a time, and close
+        the figure."""
+        fig = self.fig
+        if self._layout is not None:
+            setattr(fig, "draw", self._draw)  # noqa: B010 (the instance's own draw)
+        _save(plt, fig, out, dpi)
+
+    def _draw(self, renderer: Any) -> None:
+        """``Figure.draw`` with the rows made, drawn and removed in turn."""
+        import gc
+
+        fig = self.fig
+        rest = sorted((a for a in fig.get_children() if a is not fig.patch
+                       and a not in fig.axes and not a.get_animated()),
+                      key=lambda a: a.get_zorder())
+        renderer.open_group("figure", gid=fig.get_gid())
+        fig.patch.draw(renderer)
+        for a in [a for a in rest if a.get_zorder() < 0]:
+            a.draw(renderer)
+        for k in range(self.n):
+            axes = self.make_row(k)
+            for ax in axes:
+                ax.apply_aspect()
+            for ax in axes:
+                ax.draw(renderer)
+            for ax in axes:
+                fig.delaxes(ax)
+            del axes, ax
+            gc.collect(1)
+        for a in [a for a in rest if a.get_zorder() >= 0]:
+            a.draw(renderer)
+        renderer.close_group("figure")
+        fig.stale = False
+
+
+class _Measured:
+    """An axes as ``matplotlib._tight_layout`` reads it: its tight box, measured earlier."""
+
+    def __init__(self, box: Any, visible: bool) -> None:
+        self.box, self.visible = box, visible
+
+    def get_visible(self) -> bool:
+        return self.visible
+
+    def get_tightbbox(self, renderer: Any = None, **_: Any) -> Any:
+        return self.box
+
+
+def _forget_renderer(fig: Any) -> None:
+    """Let go of the canvas-sized renderer Agg keeps (the layout's, at the figure's dpi), so
+    that saving at another dpi does not hold two (22 and 27 MB for comms.png of 24 agents)."""
+    canvas = fig.canvas
+    if getattr(canvas, "_lastKey", None) is not None and hasattr(canvas, "renderer"):
+        del canvas.renderer
+        canvas._lastKey = None
 
 
 def plot_dropouts(windows: list[dict[str, Any]], nodes: list[str], duration: float,

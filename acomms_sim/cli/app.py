@@ -56,7 +56,14 @@ def main() -> None:
     then do not walk the millions of objects that Dask, numpy, pandas and scipy made at import
     (about 0.5 s, a serial cost a second worker cannot share).
     """
+    import os
     import sys
+
+    # Arrow's allocations from the C heap, not its default pool (mimalloc), for this process
+    # (and the sweep's workers): mimalloc keeps what the Parquet writer frees, some 25 MB more
+    # resident memory at the peak of a 24-agent run (docs/performance.md, "Memory"). Read by
+    # arrow when it loads, so set before anything imports pyarrow; a value already set wins.
+    os.environ.setdefault("ARROW_DEFAULT_MEMORY_POOL", "system")
 
     from acomms_sim.cli.common import EXIT_INTERRUPTED, Interrupted, install_interrupt_handlers
 

@@ -399,20 +399,32 @@ def _empty_frame(columns: Sequence[str], cats: _Categories, header: dict[str, An
     return _to_frame(empty, cats, header, path)
 
 
+WINDOW_BLOCKS = 4
+"""A read's parser is given ``WINDOW_BLOCKS`` blocks of the file at a time (a new parser for
+each such window, cut at a line's end): arrow's JSON reader reads up to 32 blocks ahead of
+what has been taken from it, 64 MB of an hour's trace of 24 agents held as it was read."""
+
+
 def _arrow_batches(path: Path, fh: io.BufferedReader, start: int, end: int,
                    columns: Sequence[str], batch_bytes: int) -> Iterator[pa.RecordBatch]:
-    if end <= start:
-        return
     opts = pj.ParseOptions(explicit_schema=_arrow_schema(columns),
                            unexpected_field_behavior="ignore")
-    ropts = pj.ReadOptions(block_size=batch_bytes, use_threads=True)
-    window = io.BufferedReader(_Window(fh, start, end), buffer_size=1 << 20)
-    try:
-        reader = pj.open_json(window, read_options=ropts, parse_options=opts,
-                              memory_pool=_POOL)
-        yield from reader
-    except (pa.ArrowInvalid, pa.ArrowTypeError) as err:
-        raise _locate_error(path, fh, start, end, err, first_line=2) from None
+    ropts = pj.ReadOptions(block_size=batch_bytes, use_threads=False)
+    pos = start
+    while pos < end:
+        stop = min(end, pos + max(1, batch_bytes) * WINDOW_BLOCKS)
+        if stop < end:  # to the end of the line the window's last byte is on
+            fh.seek(stop - 1)
+            fh.readline()
+            stop = min(end, fh.tell())
+        window = io.BufferedReader(_Window(fh, pos, stop), buffer_size=1 << 20)
+        try:
+            reader = pj.open_json(window, read_options=ropts, parse_options=opts,
+                                  memory_pool=_POOL)
+            yield from reader
+        except (pa.ArrowInvalid, pa.ArrowTypeError) as err:
+            raise _locate_error(path, fh, start, end, err, first_line=2) from None
+        pos = stop
 
 
 def read_batches(run_or_path: str | os.PathLike[str], *, columns: Iterable[str] | None = None,

@@ -19,7 +19,8 @@ simulated; a row group is written whole or not begun (``world.interrupts_deferre
 from __future__ import annotations
 
 import os
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -35,7 +36,8 @@ if TYPE_CHECKING:
 
     from acomms_sim.agent.recorder import Sample
 
-__all__ = ["ESTIMATE_COLUMNS", "STATE_COLUMNS", "TableSink", "estimate_frame"]
+__all__ = ["ESTIMATE_COLUMNS", "STATE_COLUMNS", "TableSink", "estimate_frame",
+           "system_memory_pool"]
 
 STATE_COLUMNS = ["t", "id", "x", "y", "z", "roll", "pitch", "yaw", "u", "v", "w", "p", "q", "r",
                  "ref_x", "ref_y", "ref_z", "ref_yaw"]
@@ -93,6 +95,22 @@ def estimate_frame(blocks: list[tuple[Any, ...]],
     return raw
 
 
+@contextmanager
+def system_memory_pool() -> Iterator[None]:
+    """Arrow's allocations in this block from the system allocator (``malloc``), one thread:
+    arrow's default pool (mimalloc) keeps what it frees for reuse, some 30 MB more resident
+    memory over a 24-agent run's writes, and 50-70 MB over reading its 20 M estimate rows
+    (``analysis.plot_data``). The previous default pool is restored after."""
+    import pyarrow as pa
+
+    previous = pa.default_memory_pool()
+    pa.set_memory_pool(pa.system_memory_pool())
+    try:
+        yield
+    finally:
+        pa.set_memory_pool(previous)
+
+
 class _Table:
     """One output table: row groups to a Parquet file (under a temporary name until closed),
     or kept in memory when there is no file."""
@@ -114,11 +132,11 @@ class _Table:
         import pyarrow.parquet as pq
 
         if self._writer is None:
-            table = pa.Table.from_pandas(frame, preserve_index=False)
+            table = pa.Table.from_pandas(frame, preserve_index=False, nthreads=1)
             self._writer = pq.ParquetWriter(self.tmp, table.schema)
         else:
             table = pa.Table.from_pandas(frame, schema=self._writer.schema,
-                                         preserve_index=False)
+                                         preserve_index=False, nthreads=1)
         self._writer.write_table(table)
 
     def close(self) -> None:
@@ -188,7 +206,8 @@ class TableSink:
         with interrupts_deferred():
             # the newest sample stays gathered: the static rows at the end may sort among it
             if (len(self._samples) + 1) * (len(self._perm)) > self.group_rows:
-                self._write_states(self._samples)
+                with system_memory_pool():
+                    self._write_states(self._samples)
                 self._samples = []
             # the state rows only (not the sample, which holds the estimates too)
             n = len(s.ids)
@@ -203,7 +222,8 @@ class TableSink:
                     self._blocks.append((s.t, *block))
                     self._block_rows += len(block[1])
             if self._block_rows >= self.group_rows:
-                self._write_estimates()
+                with system_memory_pool():
+                    self._write_estimates()
 
     def formation(self, t: float, agreed: bool) -> None:
         if self.formation_acc is not None:
@@ -258,15 +278,16 @@ class TableSink:
         if self.closed:
             return
         self.closed = True
-        try:
-            self._write_states(self._samples, end=float(end))
-            self._samples = []
-            self._write_estimates()
-            if self.estimates.rows == 0:  # a table with its columns and no rows
-                self.estimates.write(estimate_frame([]))
-        finally:
-            self.states.close()
-            self.estimates.close()
+        with system_memory_pool():
+            try:
+                self._write_states(self._samples, end=float(end))
+                self._samples = []
+                self._write_estimates()
+                if self.estimates.rows == 0:  # a table with its columns and no rows
+                    self.estimates.write(estimate_frame([]))
+            finally:
+                self.states.close()
+                self.estimates.close()
 
     def tables(self) -> tuple[pd.DataFrame, pd.DataFrame]:
         """states and estimates, when kept in memory (``out`` None)."""

@@ -174,6 +174,21 @@ def test_an_approach_across_two_pieces_is_one_collision_and_pieces_change_nothin
     assert _fed_in_pieces(tracks, t, ["auv1", "auv2"], 10.0, list(range(1, len(t))), log) == whole
 
 
+def test_one_add_of_many_samples_is_taken_in_steps_with_the_same_figures(monkeypatch):
+    # add() works on ADD_SAMPLES samples at a time (bounded memory for a large row group):
+    # 2000 samples in one call, taken 7 at a time (the approach at 70-71 s cut mid-way),
+    # give every figure of the whole table, to the last bit
+    from acomms_sim.analysis import metrics
+
+    monkeypatch.setattr(metrics, "ADD_SAMPLES", 7)
+    t = np.round(np.arange(0, 200, 0.1), 10)
+    tracks = two_approaches(t)
+    log = [(0, True), (1, False)]
+    whole = formation_metrics(table(tracks, t), ["auv1", "auv2"], 10.0, log)
+    stepped = _fed_in_pieces(tracks, t, ["auv1", "auv2"], 10.0, [], log)
+    assert stepped["collisions"] == 2 and stepped == whole
+
+
 def test_an_agent_starting_on_the_target_is_a_collision_in_the_first_piece():
     # auv1 starts 0.5 m from the target and leaves after 1 s: one collision, counted in the
     # first sample of the first piece; no formation update: agreement undefined

@@ -6,8 +6,10 @@ against numbers worked out by hand."""
 from __future__ import annotations
 
 import itertools
+import warnings
 
 import matplotlib
+import matplotlib.axes
 import matplotlib.figure
 import numpy as np
 import pytest
@@ -109,15 +111,63 @@ def test_errors_axes_are_numbered_and_the_threshold_carries_its_value(fig6_run, 
     assert "auv2's estimate of auv1" in names  # the observer first, then whom it estimates
 
 
+class Drawn:
+    """Captures each axes as it is drawn (comms.png's rows are made, drawn and let go one at a
+    time, so the figure holds no axes once saved)."""
+
+    def __init__(self, monkeypatch):
+        self.axes = []
+        original = matplotlib.axes.Axes.draw
+
+        def draw(ax, renderer):
+            self.axes.append(ax)
+            return original(ax, renderer)
+
+        monkeypatch.setattr(matplotlib.axes.Axes, "draw", draw)
+
+
 def test_comms_has_a_row_per_receiver_and_a_lane_per_sender(fig6_run, tmp_path, monkeypatch):
-    saved = Saved(monkeypatch)
+    drawn = Drawn(monkeypatch)
     plots.plot_comms(fig6_run, tmp_path / "c.png")
-    fig = saved.figures[0]
-    lanes = fig.axes[0::2]
+    lanes = drawn.axes[0::2]
     assert len(lanes) == 3  # auv1, auv2, auv3 receive
     assert [ax.get_ylabel().splitlines()[0] for ax in lanes] == [
         "received by auv1", "received by auv2", "received by auv3"]
     assert [t.get_text() for t in lanes[0].get_yticklabels()] == ["auv2", "auv3"]
+
+
+@pytest.fixture(scope="module")
+def many_receivers_run(tmp_path_factory):
+    # 22 agents: comms.png's legends of 21 senders are taller than its rows leave room for,
+    # so tight_layout does not apply (it warns and leaves the layout), as for 24 agents (it
+    # does for 20)
+    out = tmp_path_factory.mktemp("many")
+    s = acomms_sim.load_scenario("paper-fig4", ["agents.count=22", "duration=10",
+                                                "estimation.motion_model=constant_velocity"])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        acomms_sim.run(s, out)
+    return out
+
+
+@pytest.mark.parametrize("which", ["fig6_run", "many_receivers_run"])
+def test_comms_drawn_a_row_at_a_time_is_the_whole_figure_byte_for_byte(which, request,
+                                                                       tmp_path, monkeypatch):
+    # paper-fig6's 3 rows (tight_layout applies) and 22 rows (it does not): the PNG of the
+    # rows made, measured and drawn one at a time is the one of the whole figure laid out by
+    # Figure.tight_layout and saved
+    run = request.getfixturevalue(which)
+    with warnings.catch_warnings(record=True) as by_rows:
+        warnings.simplefilter("always")
+        plots.plot_comms(run, tmp_path / "rows.png")
+    monkeypatch.setattr(plots, "ROW_BY_ROW", False)
+    with warnings.catch_warnings(record=True) as whole:
+        warnings.simplefilter("always")
+        plots.plot_comms(run, tmp_path / "whole.png")
+    assert (tmp_path / "rows.png").read_bytes() == (tmp_path / "whole.png").read_bytes()
+    not_applied = [str(w.message).startswith("Tight layout not applied") for w in whole]
+    assert any(not_applied) == (which == "many_receivers_run")
+    assert [str(w.message) for w in by_rows] == [str(w.message) for w in whole]
 
 
 def test_trajectories_mark_times_and_silences(fig6_run, tmp_path, monkeypatch):

@@ -150,3 +150,35 @@ def test_sigint_leaves_valid_tables(tmp_path):
     estimates = pd.read_parquet(out / "estimates.parquet")
     end = m["runtime"]["sim_time_s"]
     assert 0 < states["t"].max() <= end + 1e-9 and len(estimates) == 6 * len(states) // 4
+
+
+def test_system_memory_pool_switches_arrow_to_malloc_and_back():
+    import pyarrow as pa
+
+    from acomms_sim.trace.tables import system_memory_pool
+
+    before = pa.default_memory_pool().backend_name
+    with system_memory_pool():
+        assert pa.default_memory_pool().backend_name == "system"
+    assert pa.default_memory_pool().backend_name == before
+
+
+def test_the_cli_asks_arrow_for_the_system_allocator_unless_told_otherwise(monkeypatch):
+    # ARROW_DEFAULT_MEMORY_POOL is read when arrow loads: main() sets it first, keeping a
+    # value the user set
+    import importlib
+
+    app_module = importlib.import_module("acomms_sim.cli.app")  # the module, not its Typer
+    seen = []
+    monkeypatch.setattr(app_module, "_register", lambda: None)
+    monkeypatch.setattr(app_module, "app", lambda: seen.append(os.environ[POOL]))
+    monkeypatch.setattr("acomms_sim.cli.common.install_interrupt_handlers", lambda: None)
+    monkeypatch.setenv(POOL, "placeholder")
+    monkeypatch.delenv(POOL)  # restored to what it was (unset, or the user's) after the test
+    app_module.main()
+    monkeypatch.setenv(POOL, "jemalloc")
+    app_module.main()
+    assert seen == ["system", "jemalloc"]
+
+
+POOL = "ARROW_DEFAULT_MEMORY_POOL"
