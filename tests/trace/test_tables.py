@@ -173,6 +173,7 @@ def test_the_cli_asks_arrow_for_the_system_allocator_unless_told_otherwise(monke
     monkeypatch.setattr(app_module, "_register", lambda: None)
     monkeypatch.setattr(app_module, "app", lambda: seen.append(os.environ[POOL]))
     monkeypatch.setattr("acomms_sim.cli.common.install_interrupt_handlers", lambda: None)
+    monkeypatch.setattr("sys.argv", ["acomms-sim", "run"])
     monkeypatch.setenv(POOL, "placeholder")
     monkeypatch.delenv(POOL)  # restored to what it was (unset, or the user's) after the test
     app_module.main()
