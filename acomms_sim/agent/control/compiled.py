@@ -257,7 +257,9 @@ def _thrust_cs(x: _F64, ref: _F64, ff: _F64, split: _F64, limits: _F64, z: _F64,
     for c in range(2 * m):
         acc = 0.0
         for r in range(15):
-            acc += z[r] * split[r, c]
+            w = split[r, c]
+            if w != 0.0:  # half of them: a product with an exact zero leaves a sum from +0.0
+                acc += z[r] * w
         parts[c] = acc
     hi, lo = limits[0], limits[1]
     alpha = 1.0
@@ -696,8 +698,9 @@ def _prepare(lo: int, hi: int, X: _F64, ref: _F64, dt: float, bounds: _F64, spli
                 row[k] = 0.0
             for j in range(m):
                 mlj = ML[r, j]
-                for k in range(12):
-                    row[k] += mlj * dthrust[j, k]
+                if mlj != 0.0:  # half of M^-1 L (each thruster acts on some axes only)
+                    for k in range(12):
+                        row[k] += mlj * dthrust[j, k]
             for k in range(12):
                 db[i, r, k] = row[k] * mask[i, k]
         _rhs_from(b[i], term_weight, term_row, gathers, fac[i], k1[i])
