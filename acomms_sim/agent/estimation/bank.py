@@ -27,11 +27,11 @@ Batched prediction. The filters' states and covariances live in two arrays of th
 ``X`` (m, 6, 1) and ``P`` (m, 6, 6), and each filter's ``x`` and ``P`` are views of its rows, so
 one compiled call (``control.compiled.linear_predict``) predicts every filter of the bank: the
 same ``x = F x``, ``P = F P F' + Q`` as ``ExtendedKalmanFilter.predict``, in one call instead
-of m. An update
-is filterpy's ``ExtendedKalmanFilter.update`` arithmetic (its Joseph-form covariance), compiled
-and in place in the arrays (``control.compiled.joseph_update``: filterpy's numpy calls took
-about 100 us an update); a plug-in motion model's, and a range's, go through filterpy itself,
-the new state written back into the arrays and the views restored.
+of m. An update is filterpy's ``ExtendedKalmanFilter.update`` arithmetic (its Joseph-form
+covariance), compiled and in place in the arrays (``control.compiled.delayed_update`` and
+``joseph_update``: filterpy's numpy calls took about 100 us an update); a plug-in motion
+model's, and a range's, go through filterpy itself, the new state written back into the
+arrays and the views restored.
 """
 
 from __future__ import annotations
