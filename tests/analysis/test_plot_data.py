@@ -16,7 +16,6 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
-import acomms_sim
 from acomms_sim.analysis import plot_data, plots
 from acomms_sim.analysis.plot_data import (
     CommsWindows,
@@ -177,14 +176,6 @@ def test_comms_windows_leave_out_other_kinds():
     acc.finish()
     assert acc.receivers() == []
     np.testing.assert_allclose(acc.rate("a", "b"), [0.0])
-
-
-@pytest.fixture(scope="module")
-def fig6_run(tmp_path_factory):
-    out = tmp_path_factory.mktemp("fig6")
-    with pytest.warns(UserWarning, match="after the run ends"):  # auv2's silence, at 200 s
-        acomms_sim.run(acomms_sim.load_scenario("paper-fig6", ["duration=120"]), out)
-    return out
 
 
 def test_comms_windows_read_in_small_batches_equal_the_whole_trace(fig6_run):

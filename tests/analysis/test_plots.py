@@ -50,14 +50,6 @@ def test_window_edges_cut_the_last_window():
     np.testing.assert_allclose(plots.window_edges(40, 10), [0, 10, 20, 30, 40])
 
 
-@pytest.fixture(scope="module")
-def fig6_run(tmp_path_factory):
-    out = tmp_path_factory.mktemp("fig6")
-    with pytest.warns(UserWarning, match="after the run ends"):  # auv2's silence, at 200 s
-        acomms_sim.run(acomms_sim.load_scenario("paper-fig6", ["duration=120"]), out)
-    return out
-
-
 def test_delivered_per_second_never_beats_one_broadcast_per_second(fig6_run):
     # paper-fig6: TDMA, one broadcast a second. Binned by generation time, a 10 s window
     # holds 10 broadcasts at most: 1.0 per s per sender, exactly, while no one is silent.
