@@ -416,28 +416,13 @@ def linear_predict(X: _F64, P: _F64, F: _F64, Q: _F64) -> None:
     ``P`` (m, d, d) (the constant-velocity bank's prediction, ``estimation/bank.py``; what
     filterpy's ``predict`` computes, each sum in ascending order of its index)."""
     m, d = X.shape[0], X.shape[1]
-    xn = np.empty(d)
-    FP = np.empty((d, d))
+    xn, FP = np.empty((d, 1)), np.empty((d, d))
     for i in range(m):
-        for r in range(d):
-            acc = 0.0
-            for q in range(d):
-                acc += F[r, q] * X[i, q, 0]
-            xn[r] = acc
-        for r in range(d):
-            X[i, r, 0] = xn[r]
-        for r in range(d):
-            for c in range(d):
-                acc = 0.0
-                for q in range(d):
-                    acc += F[r, q] * P[i, q, c]
-                FP[r, c] = acc
-        for r in range(d):
-            for c in range(d):
-                acc = 0.0
-                for q in range(d):
-                    acc += FP[r, q] * F[c, q]
-                P[i, r, c] = acc + Q[r, c]
+        _mm(F, X[i], xn)
+        X[i] = xn
+        _mm(F, P[i], FP)
+        _mm(FP, F.T, P[i])
+        P[i] += Q
 
 
 @_jit
@@ -510,6 +495,18 @@ def delayed_update(x: _F64, P: _F64, z: _F64, delay: float, r: float, bounds: _F
 
 
 @_jit
+def _mm(A: _F64, B: _F64, out: _F64) -> None:
+    """out = A B (small matrices, ``B`` a transposed view too; each sum over q ascending, from
+    +0.0)."""
+    for r in range(A.shape[0]):
+        for c in range(B.shape[1]):
+            acc = 0.0
+            for q in range(A.shape[1]):
+                acc += A[r, q] * B[q, c]
+            out[r, c] = acc
+
+
+@_jit
 def joseph_update(x: _F64, P: _F64, y: _F64, H: _F64, R: _F64) -> None:
     """The EKF's measurement update in place, as ``filterpy.kalman.ExtendedKalmanFilter.update``
     computes it: ``S = H P H' + R``, ``K = P H' S^-1``, ``x = x + K y`` (``y``, (k,): the
@@ -517,63 +514,27 @@ def joseph_update(x: _F64, P: _F64, y: _F64, H: _F64, R: _F64) -> None:
     (Bucy & Joseph 1968; Bar-Shalom, Li & Kirubarajan 2001, 5.2.3). ``x`` (n, 1), ``P``
     (n, n), ``H`` (k, n), ``R`` (k, k); each sum in ascending order of its index."""
     n, k = P.shape[0], H.shape[0]
-    PHT = np.zeros((n, k))
-    for r in range(n):
-        for c in range(k):
-            acc = 0.0
-            for q in range(n):
-                acc += P[r, q] * H[c, q]
-            PHT[r, c] = acc
+    PHT, K, KR = np.empty((n, k)), np.empty((n, k)), np.empty((n, k))
     S = np.empty((k, k))
-    for r in range(k):
-        for c in range(k):
-            acc = 0.0
-            for q in range(n):
-                acc += H[r, q] * PHT[q, c]
-            S[r, c] = acc + R[r, c]
-    SI = _inverse(S)
-    K = np.zeros((n, k))
-    for r in range(n):
-        for c in range(k):
-            acc = 0.0
-            for q in range(k):
-                acc += PHT[r, q] * SI[q, c]
-            K[r, c] = acc
+    A, AP, T = np.empty((n, n)), np.empty((n, n)), np.empty((n, n))
+    _mm(P, H.T, PHT)
+    _mm(H, PHT, S)
+    S += R
+    _mm(PHT, _inverse(S), K)
     for r in range(n):
         acc = 0.0
         for q in range(k):
             acc += K[r, q] * y[q]
         x[r, 0] = x[r, 0] + acc
-    A = np.empty((n, n))  # I - K H
-    for r in range(n):
+    _mm(K, H, A)
+    for r in range(n):  # I - K H
         for c in range(n):
-            acc = 0.0
-            for q in range(k):
-                acc += K[r, q] * H[q, c]
-            A[r, c] = (1.0 if r == c else 0.0) - acc
-    AP = np.empty((n, n))
-    for r in range(n):
-        for c in range(n):
-            acc = 0.0
-            for q in range(n):
-                acc += A[r, q] * P[q, c]
-            AP[r, c] = acc
-    KR = np.empty((n, k))
-    for r in range(n):
-        for c in range(k):
-            acc = 0.0
-            for q in range(k):
-                acc += K[r, q] * R[q, c]
-            KR[r, c] = acc
-    for r in range(n):
-        for c in range(n):
-            acc = 0.0
-            for q in range(n):
-                acc += AP[r, q] * A[c, q]
-            acc2 = 0.0
-            for q in range(k):
-                acc2 += KR[r, q] * K[c, q]
-            P[r, c] = acc + acc2
+            A[r, c] = (1.0 if r == c else 0.0) - A[r, c]
+    _mm(A, P, AP)
+    _mm(K, R, KR)
+    _mm(AP, A.T, P)
+    _mm(KR, K.T, T)
+    P += T
 
 
 @_jit
