@@ -28,9 +28,6 @@ from acomms_sim.agent.dynamics.integrators import advance
 from acomms_sim.agent.dynamics.params import VehicleParams
 from acomms_sim.agent.dynamics.thrusters import delivered_thrust
 
-_NO_FF = np.zeros((1, 1))
-"""What the kernel is given for a feed-forward it computes itself."""
-
 
 class Plant:
     """The vehicles' true states and their autopilots.
@@ -54,7 +51,8 @@ class Plant:
         """Vehicles whose thrust a behaviour commands directly (the autopilot is bypassed)."""
         self.direct_thrust = np.zeros((n, params.allocation.shape[1]))
         self._any_direct = False
-        self._kernel: tuple[Any, tuple[Any, ...], NDArray[np.float64]] | None = None
+        self._kernel: tuple[Any, tuple[Any, ...], NDArray[np.float64],
+                            NDArray[np.float64]] | None = None
         if params.deadband_compensation and (gains.params is params or gains.params == params):
             # load the compiled kernels now (from numba's cache; on a machine's first run,
             # compile them), while the world is built, not inside the timed run
@@ -63,9 +61,9 @@ class Plant:
             law = compiled.law_constants(gains, params)
             compiled.warm_up(law)
             # what autopilot_step passes the kernel, bound once (the thrust it also returns
-            # is not kept: one buffer)
+            # is not kept: one buffer; the placeholder for a feed-forward it computes itself)
             self._kernel = (compiled.advance_plant, compiled.kernel_args(law),
-                            np.empty((n, params.allocation.shape[1])))
+                            np.empty((n, params.allocation.shape[1])), compiled._NO_FF)
 
     def position(self, i: int) -> tuple[float, float, float]:
         """Vehicle ``i``'s true position (m)."""
@@ -98,9 +96,9 @@ class Plant:
         if self._kernel is not None and not self._any_direct:
             # autopilot_step's compiled call (the same arguments, so the same bits), without
             # its checks: the fleet's arrays are the kernel's types
-            kernel, args, thrust = self._kernel
+            kernel, args, thrust, no_ff = self._kernel
             x_next = np.empty_like(self.x)
-            kernel(self.x, ref, _NO_FF if ff_thrust is None else ff_thrust,
+            kernel(self.x, ref, no_ff if ff_thrust is None else ff_thrust,
                    ff_thrust is not None, nav_err, True, float(dt),
                    0 if self.substeps is None else int(self.substeps), True, x_next, thrust,
                    *args)

@@ -629,18 +629,17 @@ def _prepare(lo: int, hi: int, X: _F64, ref: _F64, dt: float, bounds: _F64, spli
              ff_map: _F64, drag: _F64, allocation: _F64, minv: _F64, ML: _F64,
              term_weight: _F64, term_row: NDArray[np.int64], gathers: NDArray[np.int64],
              rate: _F64, limits: _F64, xc: _F64, mask: _F64, b: _F64, db: _F64,
-             k1: _F64, limit: float, steps: NDArray[np.int64], fac: _F64) -> float:
+             k1: _F64, limit: float, steps: NDArray[np.int64], fac: _F64) -> None:
     """Filters lo..hi-1 at the start of the step: the clipped state ``xc`` and the clip's
     derivative ``mask``, the input rates ``b`` and their Jacobian ``db``, the first slope
     ``k1``, the factors ``fac`` (M, 20) of ``xc`` (``_factors``), and each filter's step
     count ``steps`` (its largest damping rate constant times the step within ``limit``, as
-    ``integrators.auto_substeps``); returns their largest damping rate constant."""
+    ``integrators.auto_substeps``)."""
     m = split.shape[1] // 2
     z, parts, thrust, tau = np.empty(15), np.empty(2 * m), np.empty(m), np.empty(6)
     dz, dparts = np.empty((15, 12)), np.empty((2 * m, 12))
     dthrust = np.empty((m, 12))
     ff, row = np.empty(m), np.empty(12)
-    worst = 0.0
     for i in range(lo, hi):
         for c in range(12):
             v, lim = X[i, c, 0], bounds[c]
@@ -665,10 +664,7 @@ def _prepare(lo: int, hi: int, X: _F64, ref: _F64, dt: float, bounds: _F64, spli
             for k in range(12):
                 db[i, r, k] = row[k] * mask[i, k]
         _rhs_from(b[i], term_weight, term_row, gathers, fac[i], k1[i])
-        own = _rate(xc[i], k1[i], dt, rate)
-        steps[i] = _steps(own, dt, limit)
-        worst = max(worst, own)
-    return worst
+        steps[i] = _steps(_rate(xc[i], k1[i], dt, rate), dt, limit)
 
 
 @_jit
