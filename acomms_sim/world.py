@@ -58,19 +58,31 @@ def interrupt_if_stepping() -> None:
         raise RunInterrupted
 
 
-@contextlib.contextmanager
-def interrupts_deferred() -> Iterator[None]:
+class _Deferred:
+    """The context manager :func:`interrupts_deferred` returns (a class, not a generator: the
+    recorder enters it at every output period, and contextlib's generator machinery cost some
+    2 us a time)."""
+
+    __slots__ = ()
+
+    def __enter__(self) -> None:
+        _loop.deferred = getattr(_loop, "deferred", 0) + 1
+
+    def __exit__(self, *exc: object) -> None:
+        _loop.deferred -= 1
+        if _loop.deferred == 0 and getattr(_loop, "pending", False):
+            _loop.pending = False
+            raise RunInterrupted
+
+
+_DEFERRED = _Deferred()
+
+
+def interrupts_deferred() -> contextlib.AbstractContextManager[None]:
     """A block that an interrupt does not cut in two: :func:`interrupt_if_stepping` called
     inside it stops the run when it ends (a row group of states.parquet is written whole or
     not begun)."""
-    _loop.deferred = getattr(_loop, "deferred", 0) + 1
-    try:
-        yield
-    finally:
-        _loop.deferred -= 1
-    if _loop.deferred == 0 and getattr(_loop, "pending", False):
-        _loop.pending = False
-        raise RunInterrupted
+    return _DEFERRED
 
 
 class Streams:

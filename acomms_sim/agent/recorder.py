@@ -50,6 +50,11 @@ class Sample:
         rest), its horizontal speed as ``u`` and vertical speed as ``w``, the rest 0.
     estimates : list of EstimateBlock
         One per observer that reported estimates, in agent order.
+    rows : ndarray, shape (n + 1, 16), optional
+        The sample as states.parquet's rows, in agent order then the target's: ``x`` and
+        ``ref`` side by side, the target's state row with a NaN set-point. The recorder's
+        samples have it, and their ``x``, ``ref`` and ``target`` are views of it (one array a
+        sample, written once); a sample built without it leaves it None.
     """
 
     t: float
@@ -58,6 +63,7 @@ class Sample:
     ref: NDArray[np.float64]
     target: NDArray[np.float64]
     estimates: list[EstimateBlock] = field(default_factory=list)
+    rows: NDArray[np.float64] | None = None
 
 
 class RecordSink(Protocol):
@@ -104,10 +110,6 @@ class MemorySink:
         self.formation_log.append((t, agreed))
 
 
-_REF_KEPT = np.array([0, 1, 2, 5])
-"""The set-point's columns a sample keeps: x, y, z and yaw."""
-
-
 class Recorder:
     """The recordings of one run's vehicles, handed to ``sink``.
 
@@ -134,11 +136,19 @@ class Recorder:
         """Begin the sample at ``t``: the true states ``x`` (n, 12), the set-points ``ref``
         (n, 12; x y z and yaw are kept) and the target."""
         tpos, tvel = self.target.state(t)
-        speed = float(math.hypot(tvel[0], tvel[1]))
-        yaw = math.atan2(tvel[1], tvel[0]) if speed > 0 else 0.0
-        target = np.array([*tpos.tolist(), 0.0, 0.0, yaw, speed, 0.0, float(tvel[2]),
-                           0.0, 0.0, 0.0])
-        self._pending = Sample(t, self.ids, x.copy(), ref[:, _REF_KEPT], target)
+        vx, vy, vz = tvel.tolist()
+        speed = math.hypot(vx, vy)
+        yaw = math.atan2(vy, vx) if speed > 0 else 0.0
+        n = len(x)
+        rows = np.empty((n + 1, 16))
+        rows[:n, :12] = x
+        rows[:n, 12:15] = ref[:, :3]
+        rows[:n, 15] = ref[:, 5]
+        px, py, pz = tpos.tolist()
+        rows[n] = (px, py, pz, 0.0, 0.0, yaw, speed, 0.0, vz, 0.0, 0.0, 0.0,
+                   math.nan, math.nan, math.nan, math.nan)
+        self._pending = Sample(t, self.ids, rows[:n, :12], rows[:n, 12:], rows[n, :12],
+                               rows=rows)
 
     def estimates(self, t: float, observer: str, subjects: Sequence[str],
                   positions: NDArray[np.float64], cov6: NDArray[np.float64],

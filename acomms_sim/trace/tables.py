@@ -209,13 +209,16 @@ class TableSink:
                 with system_memory_pool():
                     self._write_states(self._samples)
                 self._samples = []
-            # the state rows only (not the sample, which holds the estimates too)
-            n = len(s.ids)
-            rows = np.empty((n + 1, 16))
-            rows[:n, :12] = s.x
-            rows[:n, 12:] = s.ref
-            rows[n, :12] = s.target
-            rows[n, 12:] = np.nan
+            # the state rows only (not the sample, which holds the estimates too); a
+            # recorder's sample has them as one array of its own
+            rows = s.rows
+            if rows is None:
+                n = len(s.ids)
+                rows = np.empty((n + 1, 16))
+                rows[:n, :12] = s.x
+                rows[:n, 12:] = s.ref
+                rows[n, :12] = s.target
+                rows[n, 12:] = np.nan
             self._samples.append((s.t, rows))
             for block in s.estimates:
                 if len(block[1]):
