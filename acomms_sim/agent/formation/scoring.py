@@ -54,16 +54,13 @@ def paper_score(positions: ArrayLike, target: ArrayLike, radius: float, *,
     Assignment
         Each robot's chosen candidate (``key``: candidate indices).
     """
-    p = np.ascontiguousarray(np.asarray(positions, dtype=float)[:, :2])
-    c0 = np.asarray(target, dtype=float)[:2]
+    p = np.ascontiguousarray(np.asarray(positions, dtype=float))
+    c0 = np.asarray(target, dtype=float)
     angles, unit = _unit_circle(candidates)
-    pts = c0 + radius * unit  # (m, 2)
-    rel = p - c0
-    own_angle = np.arctan2(rel[:, 1], rel[:, 0])
-    circle_pts = c0 + radius * np.stack([np.cos(own_angle), np.sin(own_angle)], axis=1)
     chosen = np.empty(len(p), dtype=np.int64)
-    (_KERNEL[0] if _KERNEL else _kernel())(pts, p, circle_pts, float(spacing_weight), chosen)
-    return Assignment(angles[chosen], tuple(int(i) for i in chosen))
+    (_KERNEL[0] if _KERNEL else _kernel())(p, float(c0[0]), float(c0[1]), float(radius), unit,
+                                           float(spacing_weight), chosen)
+    return Assignment(angles[chosen], tuple(chosen.tolist()))
 
 
 @functools.lru_cache(maxsize=8)
@@ -79,23 +76,37 @@ _KERNEL: list[Any] = []
 
 
 def _kernel() -> Any:
-    """``_greedy`` compiled, on first use (numba takes a moment to import, which importing
+    """``_score`` compiled, on first use (numba takes a moment to import, which importing
     the formation package should not pay)."""
     if not _KERNEL:
         import numba
 
-        _KERNEL.append(numba.njit(cache=True, nogil=True, error_model="numpy")(_greedy))
+        _KERNEL.append(numba.njit(cache=True, nogil=True, error_model="numpy")(_score))
     return _KERNEL[0]
 
 
-def _greedy(pts: NDArray[np.float64], p: NDArray[np.float64], slot_pts: NDArray[np.float64],
-            w: float, chosen: NDArray[np.int64]) -> None:  # pragma: no cover (compiled)
-    """The greedy sequence of the module docstring, compiled: robot k in agent order takes
-    the candidate of lowest ``|p_k - c| - w min_{j != k} |c - s_j|`` (ties: the lowest index),
-    and its slot becomes ``s_k``. The arithmetic is numpy's (``linalg.norm`` of a 2-vector is
-    ``sqrt(dx*dx + dy*dy)``, summed in that order), so the choices are the same bit for bit.
-    ``slot_pts`` (n, 2) is overwritten with the slots."""
-    n, m = p.shape[0], pts.shape[0]
+def _score(p: NDArray[np.float64], cx: float, cy: float, radius: float,
+           unit: NDArray[np.float64], w: float,
+           chosen: NDArray[np.int64]) -> None:  # pragma: no cover (compiled)
+    """The module docstring's scoring, compiled whole: the candidates ``c_i = c0 + radius
+    unit_i`` on the circle about ``c0 = (cx, cy)``, each robot's circle point ``s_j = c0 +
+    radius (cos a_j, sin a_j)`` with ``a_j = atan2`` of its position about ``c0``, then the
+    greedy sequence: robot k in agent order takes the candidate of lowest ``|p_k - c| - w
+    min_{j != k} |c - s_j|`` (ties: the lowest index), and its slot becomes ``s_k``. The
+    arithmetic is numpy's, operation for operation (``linalg.norm`` of a 2-vector is
+    ``sqrt(dx*dx + dy*dy)``; ``atan2``, ``cos`` and ``sin`` are the C library's, as numpy's
+    are without AVX-512), so the choices are the same bit for bit. ``p`` (n, 2 or more): the
+    robots' positions (x and y are read); ``chosen`` (n,) receives the candidate indices."""
+    n, m = p.shape[0], unit.shape[0]
+    pts = np.empty((m, 2))
+    for i in range(m):
+        pts[i, 0] = cx + radius * unit[i, 0]
+        pts[i, 1] = cy + radius * unit[i, 1]
+    slot_pts = np.empty((n, 2))
+    for k in range(n):
+        a = math.atan2(p[k, 1] - cy, p[k, 0] - cx)
+        slot_pts[k, 0] = cx + radius * math.cos(a)
+        slot_pts[k, 1] = cy + radius * math.sin(a)
     for k in range(n):
         best, best_i = math.inf, 0
         for i in range(m):
