@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -42,8 +43,15 @@ class Assignment:
         A difference equal to the tolerance agrees, whatever its last bit:
         ``|d| <= tolerance_rad + AGREEMENT_SLACK_RAD`` (see ``AGREEMENT_SLACK_RAD``).
         """
-        d = np.angle(np.exp(1j * (self.angles - other.angles)))
-        return bool(np.all(np.abs(d) <= tolerance_rad + AGREEMENT_SLACK_RAD))
+        # each difference wrapped to (-pi, pi] as numpy's ``angle(exp(1j d))`` does it,
+        # atan2(sin d, cos d) with the C library's functions (the same bits), a few agents'
+        # floats at a time without numpy's per-call overhead (the recorder asks at every plan)
+        limit = tolerance_rad + AGREEMENT_SLACK_RAD
+        for a, b in zip(self.angles.tolist(), other.angles.tolist(), strict=True):
+            d = a - b
+            if not abs(math.atan2(math.sin(d), math.cos(d))) <= limit:
+                return False
+        return True
 
     def points(self, centre: NDArray[np.float64], radius: float) -> NDArray[np.float64]:
         """The slots as world points (n, 3), at the centre's depth."""
