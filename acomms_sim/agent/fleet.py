@@ -277,39 +277,44 @@ class Fleet:
         self.recorder.emit()  # to its sink (memory, or the runner's streamed tables)
 
     def _run(self) -> Generator[simpy.events.Event, Any, None]:
-        s = self.s
+        s, env = self.s, self.env
         dt = 1.0 / s.control_rate_hz
-        periods = {"ping": 1.0 / s.pinger_rate_hz, "record": 1.0 / s.output_rate_hz}
-        due = dict.fromkeys(periods, 0)  # in whole periods: exact times, no drift
+        ping_period, record_period = 1.0 / s.pinger_rate_hz, 1.0 / s.output_rate_hz
+        pings = records = 0  # in whole periods: exact times, no drift
+        ping_at = record_at = 0.0  # the next of each: pings * ping_period, ...
+        end = s.duration + 1e-9
+        services, wakes, plans = self.services, self._wakes.entries, self._plans
+        planner, plant, navigation = self.planner, self.plant, self.navigation
         k = 0
         while True:
             t = k * dt
-            if t > s.duration + 1e-9:
+            if t > end:
                 return
             self._tick_t = t
-            for service in self.services:
+            for service in services:
                 service.tick(k, t)
-            if due["ping"] * periods["ping"] <= t + 1e-9:
+            if ping_at <= t + 1e-9:
                 self._ping(t)
-                due["ping"] += 1
-            woken = self._wakes.due(t)
-            if woken:
-                for event in woken:
+                pings += 1
+                ping_at = pings * ping_period
+            if wakes and wakes[0][0] <= t + 1e-9:
+                for event in self._wakes.due(t):
                     event.fire(t)
                 # the woken behaviours run now, ahead of everything else at this instant
                 # (their events and this one are URGENT), then this tick goes on
-                resume = _Wake(self.env)
+                resume = _Wake(env)
                 resume.fire(None)
                 yield resume
-            if self._plans:
-                self.recorder.plans(t, self._plans)
-                self._plans.clear()  # (the contexts append to this list)
-            self.planner.update(t, self.plant.x[:, 5])
-            if due["record"] * periods["record"] <= t + 1e-9:
+            if plans:
+                self.recorder.plans(t, plans)
+                plans.clear()  # (the contexts append to this list)
+            planner.update(t, plant.x[:, 5])
+            if record_at <= t + 1e-9:
                 self._record(t)
-                due["record"] += 1
-            self.plant.step(self.navigation.err, self.planner.ref, None, dt)
-            self.navigation.step(k)
+                records += 1
+                record_at = records * record_period
+            plant.step(navigation.err, planner.ref, None, dt)
+            navigation.step(k)
             self._tick_t = None
             k += 1
-            yield self.env.timeout((k * dt) - self.env.now)
+            yield env.timeout((k * dt) - env.now)

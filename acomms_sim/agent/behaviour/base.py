@@ -29,6 +29,7 @@ and ``tests/agent/test_behaviour.py`` checks that none of them reaches the truth
 
 from __future__ import annotations
 
+import bisect
 from collections.abc import Callable, Generator, Mapping
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, Protocol, runtime_checkable
@@ -403,10 +404,9 @@ class _WakeQueue:
     seq: int = 0
 
     def push(self, t: float, event: Any) -> None:
-        import bisect
-
         self.seq += 1
-        bisect.insort(self.entries, (t, self.seq, event), key=lambda e: (e[0], e[1]))
+        # (t, seq) orders the entries: seq is unique, so the events are never compared
+        bisect.insort(self.entries, (t, self.seq, event))
 
     def due(self, t: float) -> list[Any]:
         """The events due at tick time ``t`` (within 1 ns), removed, in order."""
