@@ -42,6 +42,7 @@ from acomms_sim.agent.behaviour.base import (
     AgentContext,
     BatchService,
     Behaviour,
+    EstimateBatch,
     Mission,
     RangeFix,
     Reception,
@@ -143,6 +144,18 @@ class Fleet:
             service = cls.batch_service([b for b in self.behaviours if type(b) is cls])
             if service is not None:
                 self.services.append(service)
+        # every agent's estimates at once, when one behaviour class that can drives them all
+        self._estimate_batch: EstimateBatch | None = None
+        kinds = list(dict.fromkeys(type(b) for b in self.behaviours))
+        if len(kinds) == 1:
+            self._estimate_batch = kinds[0].batch_estimates(self.behaviours)
+        if self._estimate_batch is not None:
+            subjects = self._estimate_batch.subjects
+            self._batch_rows = self._rows_of([s for ss in subjects for s in ss])
+            bounds = np.cumsum([0, *map(len, subjects)]).tolist()
+            self._batch_blocks = [(a, ss, bounds[j], bounds[j + 1])
+                                  for j, (a, ss) in enumerate(zip(self.ids, subjects,
+                                                                  strict=True))]
         # the agents' processes first, so that each asks for its first wake-up before the
         # clock's first tick
         self.agent_processes = [env.process(b.run(ctx))
@@ -267,7 +280,17 @@ class Fleet:
 
     def _record(self, t: float) -> None:
         x = self.plant.x
-        self.recorder.states(t, x, self.planner.ref)
+        recorder = self.recorder
+        recorder.states(t, x, self.planner.ref)
+        batch = self._estimate_batch
+        if batch is not None:
+            positions, cov6 = batch(t)
+            truths = x[self._batch_rows, :3]
+            for a, subjects, lo, hi in self._batch_blocks:
+                recorder.estimates(t, a, subjects, positions[lo:hi], cov6[lo:hi],
+                                   truths[lo:hi])
+            recorder.emit()
+            return
         for b, a in zip(self.behaviours, self.ids, strict=True):
             est = b.estimates(t)
             if est is not None:

@@ -39,8 +39,8 @@ import simpy
 from numpy.typing import ArrayLike, NDArray
 from pydantic import BaseModel, ConfigDict
 
-__all__ = ["AgentContext", "BatchService", "Behaviour", "Mission", "NoParams", "RangeFix",
-           "Reception", "TargetFix"]
+__all__ = ["AgentContext", "BatchService", "Behaviour", "EstimateBatch", "Mission", "NoParams",
+           "RangeFix", "Reception", "TargetFix"]
 
 
 class NoParams(BaseModel):
@@ -384,6 +384,14 @@ class Behaviour:
         once, with the built agents of this class in agent order); None: none."""
         return None
 
+    @classmethod
+    def batch_estimates(cls, agents: list[Behaviour]) -> EstimateBatch | None:
+        """``estimates`` of every agent at once, for a run whose agents are all of this class
+        (called once, after ``batch_service``, with the agents in agent order): what the
+        recorder then reads at each output period instead of asking each agent. None (the
+        default): it asks each agent."""
+        return None
+
 
 @runtime_checkable
 class BatchService(Protocol):
@@ -394,6 +402,21 @@ class BatchService(Protocol):
         """Called at every control tick ``k`` (time ``t``), before the sensors and the
         behaviours."""
         ...
+
+
+@runtime_checkable
+class EstimateBatch(Protocol):
+    """Every agent's ``estimates`` at once (``Behaviour.batch_estimates``).
+
+    ``subjects``: per agent, in agent order, the agents it estimates (its ``estimates``'
+    first item, fixed for the run). Called with ``t``, it returns what each agent's
+    ``estimates(t)`` would, stacked in that order: the positions (M, 3) and the position
+    covariances (M, 6: xx yy zz xy xz yz), M the total number of subjects.
+    """
+
+    subjects: list[list[str]]
+
+    def __call__(self, t: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]: ...
 
 
 @dataclass

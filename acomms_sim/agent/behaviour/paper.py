@@ -178,8 +178,8 @@ class PaperAgent(Behaviour):
         s, bank = self.s, self.bank
         bank.predict_to(t)
         known = np.empty((len(self.ids), 3))
-        for j, b in enumerate(self.ids):
-            known[j] = ctx.position() if j == self.me else bank.estimate(b)[0]
+        known[self.me] = ctx.position()
+        known[self.rows] = bank.X[:, :3, 0]  # each subject's estimate (bank.estimate's)
         tpos, tvel = self.tracker.estimate(ctx.now)
         result = s.strategy(known, tpos, s.radius, **s.strategy_options)
         self.assignment = result
@@ -210,6 +210,12 @@ class PaperAgent(Behaviour):
         P = bank.P
         return (bank.subjects, bank.X[:, :3, 0].copy(),
                 P[:, _COV6_ROWS, _COV6_COLS])
+
+    @classmethod
+    def batch_estimates(cls, agents: list[Behaviour]) -> PaperEstimates | None:
+        """Every paper agent's ``estimates`` at once (``PaperEstimates``)."""
+        paper = [a for a in agents if isinstance(a, PaperAgent)]
+        return PaperEstimates(paper) if len(paper) == len(agents) else None
 
     @classmethod
     def batch_service(cls, agents: list[Behaviour]) -> ClosedLoopPredictor | None:
@@ -296,3 +302,56 @@ class ClosedLoopPredictor:
             m = len(a.bank.subjects)
             a.bank.apply_step(x_next[start:start + m], F[start:start + m])
             start += m
+
+
+class PaperEstimates:
+    """Every paper agent's ``estimates`` in one go (``Behaviour.batch_estimates``): each bank
+    predicted to ``t`` as ``estimates`` does it, then the positions and the covariances'
+    upper triangles of all the filters gathered at once. Where the banks are consecutive
+    views of one pair of arrays (the closed-loop prediction's, ``EstimatorBank.bind``), from
+    those arrays: two numpy calls at each output period for the whole fleet instead of two an
+    agent (at three agents the calls' overhead, not the copying, was the cost).
+
+    Parameters
+    ----------
+    agents : list of PaperAgent
+        Set up (``setup``), in agent order.
+    """
+
+    def __init__(self, agents: list[PaperAgent]) -> None:
+        self.banks = [a.bank for a in agents]
+        self.subjects = [list(b.subjects) for b in self.banks]
+        self._shared = _consecutive_views([b.X for b in self.banks],
+                                          [b.P for b in self.banks])
+
+    def __call__(self, t: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        for bank in self.banks:
+            bank.predict_to(t)
+        if self._shared is not None:
+            X, P = self._shared
+            return X[:, :3, 0].copy(), P[:, _COV6_ROWS, _COV6_COLS]
+        return (np.concatenate([b.X[:, :3, 0] for b in self.banks]),
+                np.concatenate([b.P[:, _COV6_ROWS, _COV6_COLS] for b in self.banks]))
+
+
+def _consecutive_views(xs: list[NDArray[np.float64]], ps: list[NDArray[np.float64]]
+                       ) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
+    """The arrays ``(X, P)`` of which ``xs`` and ``ps`` are consecutive row ranges, in order,
+    covering them whole; None if they are not."""
+    out = []
+    for views in (xs, ps):
+        bases = [v.base for v in views if len(v)]
+        base = bases[0] if bases else None
+        if base is None or any(b is not base for b in bases):
+            return None
+        row, at = base.strides[0], base.ctypes.data
+        for v in views:
+            if len(v) and (v.ctypes.data != at or v.strides != base.strides
+                           or v.shape[1:] != base.shape[1:]):
+                return None
+            at += len(v) * row
+        if at != base.ctypes.data + len(base) * row:
+            return None
+        out.append(base)
+    return out[0], out[1]
+
