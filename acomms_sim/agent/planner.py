@@ -12,6 +12,8 @@ the commands are (the behaviours: ``acomms_sim.agent.behaviour``), the autopilot
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -83,7 +85,8 @@ class Planner:
             self.face[i] = position
             self.yaw[i] = np.nan if yaw is None else yaw
         self.t0[i, 0] = t0
-        self._fixed_yaw = bool((~np.isnan(self.yaw)).any())
+        if self._fixed_yaw or not math.isnan(self.yaw[i]):  # (else none holds a yaw still)
+            self._fixed_yaw = bool((~np.isnan(self.yaw)).any())
 
     def update(self, t: float, psi: NDArray[np.float64]) -> None:
         """The references at ``t`` (yaw ``psi`` (n,) of the vehicles now, for the body-axes

@@ -83,8 +83,9 @@ class Plant:
 
     def release(self, i: int) -> None:
         """Give vehicle ``i`` back to its autopilot."""
-        self.direct[i] = False
-        self._any_direct = bool(self.direct.any())
+        if self._any_direct:  # (else none is thrust directly: nothing to give back)
+            self.direct[i] = False
+            self._any_direct = bool(self.direct.any())
 
     def step(self, nav_err: NDArray[np.float64], ref: NDArray[np.float64],
              ff_thrust: NDArray[np.float64] | None, dt: float) -> None:

@@ -21,15 +21,16 @@ def _world(model: str, duration: float = 12.0):  # type: ignore[no-untyped-def]
     return build_world(s)
 
 
-@pytest.mark.parametrize("model, shared", [("closed_loop", True),
-                                           ("constant_velocity", False)])
-def test_batch_is_each_agents_estimates(model: str, shared: bool) -> None:
+@pytest.mark.parametrize("model", ["closed_loop", "constant_velocity"])
+def test_batch_is_each_agents_estimates(model: str) -> None:
     w = _world(model)
     w.run()
     batch = w.fleet._estimate_batch
     assert isinstance(batch, PaperEstimates)
-    # closed loop: every bank is a view of the prediction's arrays, read in one go
-    assert (batch._shared is not None) is shared
+    # every bank a view of one pair of arrays (closed loop: the prediction's), read in one go
+    X, P = batch._shared
+    assert all(np.shares_memory(b.bank.X, X) and np.shares_memory(b.bank.P, P)
+               for b in w.fleet.behaviours)
     t = 12.0
     positions, cov6 = batch(t)
     one_by_one = [b.estimates(t) for b in w.fleet.behaviours]

@@ -307,10 +307,11 @@ class ClosedLoopPredictor:
 class PaperEstimates:
     """Every paper agent's ``estimates`` in one go (``Behaviour.batch_estimates``): each bank
     predicted to ``t`` as ``estimates`` does it, then the positions and the covariances'
-    upper triangles of all the filters gathered at once. Where the banks are consecutive
-    views of one pair of arrays (the closed-loop prediction's, ``EstimatorBank.bind``), from
-    those arrays: two numpy calls at each output period for the whole fleet instead of two an
-    agent (at three agents the calls' overhead, not the copying, was the cost).
+    upper triangles of all the filters gathered at once, from one pair of arrays of which the
+    banks are consecutive views (the closed-loop prediction's; else the banks are bound to a
+    pair made here, ``EstimatorBank.bind``): two numpy calls at each output period for the
+    whole fleet instead of two an agent (at three agents the calls' overhead, not the copying,
+    was the cost).
 
     Parameters
     ----------
@@ -321,8 +322,21 @@ class PaperEstimates:
     def __init__(self, agents: list[PaperAgent]) -> None:
         self.banks = [a.bank for a in agents]
         self.subjects = [list(b.subjects) for b in self.banks]
-        self._shared = _consecutive_views([b.X for b in self.banks],
-                                          [b.P for b in self.banks])
+        banks = [b for b in self.banks if b.subjects]
+        self._shared = _consecutive_views([b.X for b in banks], [b.P for b in banks])
+        if (self._shared is None and banks
+                and len({(b.X.shape[1:], b.P.shape[1:]) for b in banks}) == 1):
+            # banks of their own (constant velocity, a plug-in model): one pair of arrays
+            # for all from now on (``EstimatorBank.bind``; their predictions and updates
+            # work in place, on the views)
+            X = np.concatenate([b.X for b in banks])
+            P = np.concatenate([b.P for b in banks])
+            start = 0
+            for b in banks:
+                m = len(b.subjects)
+                b.bind(X[start:start + m], P[start:start + m])
+                start += m
+            self._shared = (X, P)
 
     def __call__(self, t: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         for bank in self.banks:
