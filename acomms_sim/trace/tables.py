@@ -69,29 +69,48 @@ def estimate_frame(blocks: list[tuple[Any, ...]],
     NEES ``e' P^-1 e`` (computed for all rows at once).
 
     ``observer`` and ``subject`` take the categorical ``dtype`` (default: the sorted names
-    present).
+    present). With ``dtype`` given, their codes are looked up name by name (a name outside it
+    is missing, as ``astype`` makes it) instead of converting an array of strings: at 24 agents
+    the strings were most of a row group's cost.
     """
     m = [len(b[2]) for b in blocks]
     est = np.concatenate([b[3] for b in blocks]) if blocks else np.zeros((0, 3))
     cov = np.concatenate([b[4] for b in blocks]) if blocks else np.zeros((0, 6))
     truth = np.concatenate([b[5] for b in blocks]) if blocks else np.zeros((0, 3))
+    names: dict[str, Any]
+    if dtype is not None and blocks:
+        code = {c: k for k, c in enumerate(dtype.categories)}
+        subject_codes: dict[tuple[str, ...], NDArray[np.int64]] = {}
+        for b in blocks:
+            key = tuple(b[2])
+            if key not in subject_codes:
+                subject_codes[key] = np.array([code.get(str(s), -1) for s in key],
+                                              dtype=np.int64)
+        observers = np.array([code.get(str(b[1]), -1) for b in blocks], dtype=np.int64)
+        names = {
+            "observer": pd.Categorical.from_codes(np.repeat(observers, m), dtype=dtype),
+            "subject": pd.Categorical.from_codes(
+                np.concatenate([subject_codes[tuple(b[2])] for b in blocks]), dtype=dtype)}
+    else:
+        names = {
+            "observer": np.repeat([b[1] for b in blocks], m).astype(str),
+            "subject": np.concatenate([b[2] for b in blocks]).astype(str) if blocks else []}
     raw = pd.DataFrame({
-        "t": np.repeat([b[0] for b in blocks], m).astype(float),
-        "observer": np.repeat([b[1] for b in blocks], m).astype(str),
-        "subject": np.concatenate([b[2] for b in blocks]).astype(str) if blocks else [],
+        "t": np.repeat([b[0] for b in blocks], m).astype(float), **names,
         "x": est[:, 0], "y": est[:, 1], "z": est[:, 2],
         "var_x": cov[:, 0], "var_y": cov[:, 1], "var_z": cov[:, 2],
         "cov_xy": cov[:, 3], "cov_xz": cov[:, 4], "cov_yz": cov[:, 5]})
     e = est - truth
     P = np.empty((len(raw), 3, 3))
-    for (i, j), col in _COV.items():
-        P[:, i, j] = P[:, j, i] = raw[col].to_numpy()
+    for k, (i, j) in enumerate(_COV):
+        P[:, i, j] = P[:, j, i] = cov[:, k]
     raw["err_m"] = np.linalg.norm(e, axis=1)
     raw["nees"] = (np.einsum("ki,ki->k", e, np.linalg.solve(P, e[..., None])[..., 0])
                    if len(raw) else np.zeros(0))
     raw = raw[ESTIMATE_COLUMNS]
     for col in ("observer", "subject"):
-        raw[col] = raw[col].astype(dtype if dtype is not None else "category")
+        if not isinstance(raw[col].dtype, pd.CategoricalDtype):
+            raw[col] = raw[col].astype(dtype if dtype is not None else "category")
     return raw
 
 
@@ -113,10 +132,18 @@ def system_memory_pool() -> Iterator[None]:
 
 class _Table:
     """One output table: row groups to a Parquet file (under a temporary name until closed),
-    or kept in memory when there is no file."""
+    or kept in memory when there is no file.
 
-    def __init__(self, path: Path | None) -> None:
+    ``dictionary``: the columns Parquet dictionary-encodes (the time and the names, which
+    repeat). Not the other floats: they hardly repeat, and Parquet's default (every column)
+    built a dictionary for each until it overflowed and fell back to plain pages, five times
+    the writing time of a 24-agent run's row group, and some 20 % larger files, for the same
+    data (docs/performance.md).
+    """
+
+    def __init__(self, path: Path | None, dictionary: Sequence[str] = ()) -> None:
         self.path = path
+        self.dictionary = list(dictionary)
         self.tmp = (path.with_name(f".{path.name}{PART_MARK}{os.getpid()}")
                     if path is not None else None)
         self.frames: list[pd.DataFrame] = []
@@ -133,7 +160,8 @@ class _Table:
 
         if self._writer is None:
             table = pa.Table.from_pandas(frame, preserve_index=False, nthreads=1)
-            self._writer = pq.ParquetWriter(self.tmp, table.schema)
+            self._writer = pq.ParquetWriter(self.tmp, table.schema,
+                                            use_dictionary=self.dictionary)
         else:
             table = pa.Table.from_pandas(frame, schema=self._writer.schema,
                                          preserve_index=False, nthreads=1)
@@ -194,8 +222,10 @@ class TableSink:
         self.formation_acc = formation
         self.estimation_acc = estimation
         self.group_rows = int(group_rows if group_rows is not None else GROUP_ROWS)
-        self.states = _Table(out / "states.parquet" if out is not None else None)
-        self.estimates = _Table(out / "estimates.parquet" if out is not None else None)
+        self.states = _Table(out / "states.parquet" if out is not None else None,
+                             ("t", "id"))
+        self.estimates = _Table(out / "estimates.parquet" if out is not None else None,
+                                ("t", "observer", "subject"))
         self._samples: list[tuple[float, NDArray[np.float64]]] = []  # (t, state rows)
         self._blocks: list[tuple[Any, ...]] = []
         self._block_rows = 0

@@ -183,3 +183,21 @@ def test_the_cli_asks_arrow_for_the_system_allocator_unless_told_otherwise(monke
 
 
 POOL = "ARROW_DEFAULT_MEMORY_POOL"
+
+
+def test_only_the_time_and_the_names_are_dictionary_encoded(tmp_path):
+    # the floats are written in plain pages (a dictionary for each would overflow and fall
+    # back); the time and the names repeat, so they keep their dictionaries; the data read
+    # back are the tables built at the end
+    s = resolve_dropouts(acomms_sim.load_scenario("paper-fig5", SHORT))
+    states, estimates, _, _ = _whole(s)
+    acomms_sim.run(s, tmp_path / "run")
+    for name, want, coded in (("states.parquet", states, {"t", "id"}),
+                              ("estimates.parquet", estimates, {"t", "observer", "subject"})):
+        meta = pq.ParquetFile(tmp_path / "run" / name).metadata
+        group = meta.row_group(0)
+        dictionary = {group.column(i).path_in_schema for i in range(group.num_columns)
+                      if group.column(i).has_dictionary_page}
+        assert dictionary == coded
+        pd.testing.assert_frame_equal(pd.read_parquet(tmp_path / "run" / name), want,
+                                      check_exact=True)
