@@ -322,7 +322,7 @@ class PaperEstimates:
     def __init__(self, agents: list[PaperAgent]) -> None:
         self.banks = [a.bank for a in agents]
         self.subjects = [list(b.subjects) for b in self.banks]
-        banks = [b for b in self.banks if b.subjects]
+        self._filled = banks = [b for b in self.banks if b.subjects]
         self._shared = _consecutive_views([b.X for b in banks], [b.P for b in banks])
         if (self._shared is None and banks
                 and len({(b.X.shape[1:], b.P.shape[1:]) for b in banks}) == 1):
@@ -339,11 +339,14 @@ class PaperEstimates:
             self._shared = (X, P)
 
     def __call__(self, t: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        for bank in self.banks:
-            bank.predict_to(t)
         if self._shared is not None:
             X, P = self._shared
+            # each bank predicted to t as ``estimates`` does it, neighbours at the same step
+            # in one call
+            EstimatorBank.predict_together(self._filled, t, X, P)
             return X[:, :3, 0].copy(), P[:, _COV6_ROWS, _COV6_COLS]
+        for bank in self.banks:
+            bank.predict_to(t)
         return (np.concatenate([b.X[:, :3, 0] for b in self.banks]),
                 np.concatenate([b.P[:, _COV6_ROWS, _COV6_COLS] for b in self.banks]))
 

@@ -182,6 +182,51 @@ class EstimatorBank:
         self._linear_predict(self.X, self.P, F, Q)
         self._steps = target
 
+    @staticmethod
+    def predict_together(banks: Sequence[EstimatorBank], t: float, X: NDArray[np.float64],
+                         P: NDArray[np.float64]) -> None:
+        """``predict_to(t)`` of every bank in ``banks``, which are consecutive views of ``X``
+        and ``P`` in that order (``bind``): each run of neighbouring constant-velocity banks
+        that stand at the same grid step (the same interval to predict) is predicted in one
+        compiled call over their rows, the rest one by one. The same arithmetic filter by
+        filter, so the same bits as one call a bank."""
+        start = 0
+        run_lo = run_hi = 0  # the rows of the run being gathered
+        run_bank: EstimatorBank | None = None  # its first bank (its step count, its F and Q)
+        run_banks: list[EstimatorBank] = []
+        for bank in banks:
+            m = len(bank.subjects)
+            plain = bank.motion_model == "constant_velocity" and bank.model is None
+            if (plain and run_bank is not None and bank._steps == run_bank._steps
+                    and bank.dt == run_bank.dt and bank.q == run_bank.q):
+                run_hi += m
+                run_banks.append(bank)
+            else:
+                EstimatorBank._predict_rows(run_banks, t, X[run_lo:run_hi], P[run_lo:run_hi])
+                run_bank, run_banks = (bank, [bank]) if plain else (None, [])
+                run_lo, run_hi = start, start + m
+                if not plain:
+                    bank.predict_to(t)
+            start += m
+        EstimatorBank._predict_rows(run_banks, t, X[run_lo:run_hi], P[run_lo:run_hi])
+
+    @staticmethod
+    def _predict_rows(banks: list[EstimatorBank], t: float, X: NDArray[np.float64],
+                      P: NDArray[np.float64]) -> None:
+        """``predict_to(t)`` of constant-velocity banks at one step count whose filters are
+        the rows ``X``, ``P``: one call."""
+        if not banks:
+            return
+        first = banks[0]
+        target = int(math.floor(t / first.dt + 1e-9))
+        n = target - first._steps
+        if n <= 0:
+            return
+        F, Q = first._fq(n)
+        first._linear_predict(X, P, F, Q)
+        for bank in banks:
+            bank._steps = target
+
     def apply_step(self, x_next: NDArray[np.float64], F: NDArray[np.float64]) -> None:
         """One closed-loop prediction of every filter: ``x = f(x)`` given as ``x_next`` (m, 12)
         and ``P = F P F' + Q`` with the Jacobians ``F`` (m, 12, 12)."""
