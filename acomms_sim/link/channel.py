@@ -52,7 +52,13 @@ from acomms_sim.link.loss.base import PHYSICAL_CAUSES, LossModel, NoLoss
 from acomms_sim.link.loss.schedule import DropoutSchedule
 from acomms_sim.link.loss.snr import LinkBudget
 from acomms_sim.link.modems import FrameErrors
-from acomms_sim.link.packet import Encoding, Packet, PositionMessage
+from acomms_sim.link.packet import (
+    CompactEncoding,
+    Encoding,
+    Float64Encoding,
+    Packet,
+    PositionMessage,
+)
 from acomms_sim.link.propagation.base import Propagation
 from acomms_sim.link.propagation.constant_speed import ConstantSpeedPropagation, ThorpPropagation
 from acomms_sim.link.ranging import RANGING_KINDS, RangeNoise, RangeReceiver, TwoWayRanging
@@ -72,6 +78,10 @@ skipped), (distance, delay, level) if both ends are static, and its receptions o
 COLLISION_MODES = ("none", "all", "sinr", "lock_on")
 _UNHEARD = PHYSICAL_CAUSES | {"rx_dropout", "link_down"}
 """Causes that leave no energy at the receiver: such receptions interfere with nothing."""
+
+_PURE_ENCODINGS = (CompactEncoding, Float64Encoding)
+"""The built-in encodings: pure functions of the bytes, so a payload is decoded once for all
+the receptions of its packet (``Channel._decode``)."""
 
 
 class Reception:
@@ -301,6 +311,10 @@ class Channel:
         self._noise_lin = 10.0 ** (self._noise_db / 10.0)
         self._locked: dict[str, Reception | None] = dict.fromkeys(self.nodes)
         self.encoding = encoding
+        # the last payloads decoded (a broadcast is decoded once for all its receivers, with
+        # the built-in encodings, which are pure functions of the bytes); a plug-in's is
+        # asked at every reception, as before
+        self._decoded: dict[bytes, PositionMessage] = {}
         self.payload_noise_std = math.sqrt(payload_noise_var)
         self.rng = rng if rng is not None else np.random.default_rng(0)
         self.receivers: dict[str, Receiver] = {}
@@ -1004,7 +1018,14 @@ class Channel:
     def _decode(self, packet: Packet) -> PositionMessage:
         """What the receiver reads: the decoded payload, with Gaussian noise on x, y and z."""
         assert self.encoding is not None, "a receiver needs the channel's encoding"
-        m = self.encoding.decode(packet.payload)
+        if type(self.encoding) in _PURE_ENCODINGS:
+            m = self._decoded.get(packet.payload)
+            if m is None:
+                if len(self._decoded) >= 64:  # (receptions of a packet end close together)
+                    self._decoded.clear()
+                m = self._decoded[packet.payload] = self.encoding.decode(packet.payload)
+        else:
+            m = self.encoding.decode(packet.payload)
         s = self.payload_noise_std
         if s > 0.0:
             n = self.rng.normal(0.0, s, 3)
