@@ -265,9 +265,10 @@ class Fleet:
     # -- each tick --------------------------------------------------------------------------
     def _ping(self, t: float) -> None:
         x, err = self.plant.x, self.navigation.err
-        for i, rel in enumerate(self.pinger.relative(t, x[:, :3])):
-            self.behaviours[i].on_target_fix(self.contexts[i],
-                                             TargetFix(t, rel, (x[i, :3] + err[i]) + rel))
+        relative = self.pinger.relative(t, x[:, :3])
+        world = (x[:, :3] + err) + np.array(relative)  # each at its navigated position
+        for i, (rel, pos) in enumerate(zip(relative, world, strict=True)):
+            self.behaviours[i].on_target_fix(self.contexts[i], TargetFix(t, rel, pos))
 
     def _rows_of(self, subjects: Sequence[str]) -> NDArray[np.intp]:
         """The agent indices of ``subjects`` (kept: a bank's subjects do not change)."""

@@ -38,7 +38,9 @@ class Pinger:
         """Each vehicle's fix at ``t``: the target relative to its true position (rows of
         ``true_positions`` (n, 3)), noisy; drawn in agent order."""
         tpos, _ = self.target.state(t)
-        return [tpos - p + self.rng.normal(0.0, self.noise_m, 3) for p in true_positions]
+        # one draw of (n, 3): the same numbers, in the same order, as n draws of 3
+        noise = self.rng.normal(0.0, self.noise_m, (len(true_positions), 3))
+        return list((tpos - true_positions) + noise)
 
 
 class TargetTracker:
