@@ -371,4 +371,3 @@ def _consecutive_views(xs: list[NDArray[np.float64]], ps: list[NDArray[np.float6
             return None
         out.append(base)
     return out[0], out[1]
-
