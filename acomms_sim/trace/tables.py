@@ -70,47 +70,68 @@ def estimate_frame(blocks: list[tuple[Any, ...]],
 
     ``observer`` and ``subject`` take the categorical ``dtype`` (default: the sorted names
     present). With ``dtype`` given, their codes are looked up name by name (a name outside it
-    is missing, as ``astype`` makes it) instead of converting an array of strings: at 24 agents
-    the strings were most of a row group's cost.
+    is missing, as ``astype`` makes it) instead of converting an array of strings, and the
+    table is made in one go: at 24 agents the strings were most of a row group's cost.
     """
+    if dtype is None or not blocks:
+        return _estimate_frame_of_strings(blocks, dtype)
+    m = [len(b[2]) for b in blocks]
+    code = {c: k for k, c in enumerate(dtype.categories)}
+    subject_codes: dict[tuple[str, ...], NDArray[np.int64]] = {}
+    subjects = []
+    for b in blocks:
+        key = tuple(b[2])
+        codes = subject_codes.get(key)
+        if codes is None:
+            codes = subject_codes[key] = np.array([code.get(str(s), -1) for s in key],
+                                                  dtype=np.int64)
+        subjects.append(codes)
+    observers = np.array([code.get(str(b[1]), -1) for b in blocks], dtype=np.int64)
+    est = np.concatenate([b[3] for b in blocks])
+    cov = np.concatenate([b[4] for b in blocks])
+    e = est - np.concatenate([b[5] for b in blocks])
+    # the columns in their order, made once (no insertion, no reordering copy)
+    return pd.DataFrame({
+        "t": np.repeat([b[0] for b in blocks], m).astype(float),
+        "observer": pd.Categorical.from_codes(np.repeat(observers, m), dtype=dtype),
+        "subject": pd.Categorical.from_codes(np.concatenate(subjects), dtype=dtype),
+        "x": est[:, 0], "y": est[:, 1], "z": est[:, 2],
+        "var_x": cov[:, 0], "var_y": cov[:, 1], "var_z": cov[:, 2],
+        "cov_xy": cov[:, 3], "cov_xz": cov[:, 4], "cov_yz": cov[:, 5],
+        "err_m": np.linalg.norm(e, axis=1), "nees": _nees(e, cov)}, columns=ESTIMATE_COLUMNS)
+
+
+def _nees(e: NDArray[np.float64], cov: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``e' P^-1 e`` per row, P the symmetric 3 x 3 of ``cov``'s xx yy zz xy xz yz."""
+    if not len(e):
+        return np.zeros(0)
+    P = np.empty((len(e), 3, 3))
+    for k, (i, j) in enumerate(_COV):
+        P[:, i, j] = P[:, j, i] = cov[:, k]
+    return np.einsum("ki,ki->k", e, np.linalg.solve(P, e[..., None])[..., 0])
+
+
+def _estimate_frame_of_strings(blocks: list[tuple[Any, ...]],
+                               dtype: pd.CategoricalDtype | None) -> pd.DataFrame:
+    """``estimate_frame`` with the names converted from strings (no ``dtype``, or no rows:
+    the dtype of an empty table's names is what converting gives)."""
     m = [len(b[2]) for b in blocks]
     est = np.concatenate([b[3] for b in blocks]) if blocks else np.zeros((0, 3))
     cov = np.concatenate([b[4] for b in blocks]) if blocks else np.zeros((0, 6))
     truth = np.concatenate([b[5] for b in blocks]) if blocks else np.zeros((0, 3))
-    names: dict[str, Any]
-    if dtype is not None and blocks:
-        code = {c: k for k, c in enumerate(dtype.categories)}
-        subject_codes: dict[tuple[str, ...], NDArray[np.int64]] = {}
-        for b in blocks:
-            key = tuple(b[2])
-            if key not in subject_codes:
-                subject_codes[key] = np.array([code.get(str(s), -1) for s in key],
-                                              dtype=np.int64)
-        observers = np.array([code.get(str(b[1]), -1) for b in blocks], dtype=np.int64)
-        names = {
-            "observer": pd.Categorical.from_codes(np.repeat(observers, m), dtype=dtype),
-            "subject": pd.Categorical.from_codes(
-                np.concatenate([subject_codes[tuple(b[2])] for b in blocks]), dtype=dtype)}
-    else:
-        names = {
-            "observer": np.repeat([b[1] for b in blocks], m).astype(str),
-            "subject": np.concatenate([b[2] for b in blocks]).astype(str) if blocks else []}
     raw = pd.DataFrame({
-        "t": np.repeat([b[0] for b in blocks], m).astype(float), **names,
+        "t": np.repeat([b[0] for b in blocks], m).astype(float),
+        "observer": np.repeat([b[1] for b in blocks], m).astype(str),
+        "subject": np.concatenate([b[2] for b in blocks]).astype(str) if blocks else [],
         "x": est[:, 0], "y": est[:, 1], "z": est[:, 2],
         "var_x": cov[:, 0], "var_y": cov[:, 1], "var_z": cov[:, 2],
         "cov_xy": cov[:, 3], "cov_xz": cov[:, 4], "cov_yz": cov[:, 5]})
     e = est - truth
-    P = np.empty((len(raw), 3, 3))
-    for k, (i, j) in enumerate(_COV):
-        P[:, i, j] = P[:, j, i] = cov[:, k]
     raw["err_m"] = np.linalg.norm(e, axis=1)
-    raw["nees"] = (np.einsum("ki,ki->k", e, np.linalg.solve(P, e[..., None])[..., 0])
-                   if len(raw) else np.zeros(0))
+    raw["nees"] = _nees(e, cov)
     raw = raw[ESTIMATE_COLUMNS]
     for col in ("observer", "subject"):
-        if not isinstance(raw[col].dtype, pd.CategoricalDtype):
-            raw[col] = raw[col].astype(dtype if dtype is not None else "category")
+        raw[col] = raw[col].astype(dtype if dtype is not None else "category")
     return raw
 
 
