@@ -255,6 +255,58 @@ def test_one_filter_at_a_time_and_side_by_side_are_the_same_bits():
             assert np.array_equal(Xo, out[0][0]) and np.array_equal(Po, out[0][1])
 
 
+@pytest.mark.parametrize("spread", [0.5, 5.0, 50.0])  # small errors; saturated thrusters
+def test_the_preparation_side_by_side_is_one_filter_at_a_times_bits(spread):
+    # _prepare_soa (blocks of filters side by side) against _prepare (one at a time): every
+    # output the same bits, whichever block a filter is in (one of 45, or 16 + 16 + 13);
+    # among the filters: states on and beyond their bounds (the clip and its 1/2), yaw and
+    # roll exactly 0 (sines of exactly 0: terms _thrust_jacobian skips) and, at the larger
+    # spreads, thrusters saturated (alpha < 1, some clipped)
+    rng = np.random.default_rng(11)
+    m = 45
+    X = _states(rng, m, spread)[:, :, None]
+    X[0, 3, 0] = STATE_BOUNDS[3]
+    X[1, 4, 0] = -STATE_BOUNDS[4] * 1.5
+    X[2, 3:6, 0] = 0.0
+    X[3, :, 0] = 0.0
+    ref = np.zeros((m, 12))
+    C.moving_setpoints(ref, rng.normal(0, spread, (m, 3)), rng.normal(0, 0.5, (m, 3)),
+                       rng.normal(0, 1, (m, 3)), rng.uniform(0, 1, m), X[:, 5, 0].copy())
+    ref[3] = 0.0
+    split, ff_map, drag, allocation, minv, tw, tr, ga, rate, limits = C.kernel_args(LAW)
+    ML = C._ml(minv, allocation)
+
+    def outputs():
+        return (np.empty((m, 12)), np.empty((m, 12)), np.empty((m, 6)), np.empty((m, 6, 12)),
+                np.empty((m, 12)), np.empty(m, dtype=np.int64), np.empty((m, 20)))
+
+    one = outputs()
+    xc, mask, b, db, k1, steps, fac = one
+    C._prepare(0, m, X, ref, 0.05, STATE_BOUNDS, split, ff_map, drag, allocation, minv, ML,
+               tw, tr, ga, rate, limits, xc, mask, b, db, k1, 1.0, steps, fac)
+    per = C.PREP_WORK_FIXED + C.PREP_WORK_PER_THRUSTER * allocation.shape[1]
+    for block in (45, 16):
+        side = outputs()
+        xc, mask, b, db, k1, steps, fac = side
+        work, which = np.empty(per * block), np.empty(block, dtype=np.int64)
+        for lo in range(0, m, block):
+            C._prepare_soa(lo, min(lo + block, m), X, ref, 0.05, STATE_BOUNDS, split, ff_map,
+                           drag, allocation, minv, ML, tw, tr, ga, rate, limits, xc, mask, b,
+                           db, k1, 1.0, steps, fac, work, which)
+        for a, e in zip(side, one, strict=True):
+            assert np.array_equal(a, e)
+    assert (one[1] == 0.5).any() and (one[1] == 0.0).any()  # on a bound, and beyond one
+    n = allocation.shape[1]
+    alphas = []
+    for i in range(m):  # the saturation factor of each filter's law
+        ff = np.empty(n)
+        C._feedforward(ref[i], ff_map, drag, ff)
+        alphas.append(C._thrust(one[0][i], ref[i], ff, split, limits, np.empty(15),
+                                np.empty(2 * n), np.empty(n)))
+    if spread == 50.0:  # the saturation's branches ran: alpha strictly inside (0, 1)
+        assert any(0.0 < a < 1.0 for a in alphas)
+
+
 def test_the_navigation_errors_recursion_is_numpys_step_by_step():
     # e[k] = a e[k-1] + b n[k]: the compiled block, element for element numpy's a * e + b * n
     # (the same two products and sum); and by hand for one element: a = 0.5, b = 2, e0 = 1,

@@ -667,6 +667,258 @@ def _prepare(lo: int, hi: int, X: _F64, ref: _F64, dt: float, bounds: _F64, spli
         steps[i] = _steps(_rate(xc[i], k1[i], dt, rate), dt, limit)
 
 
+PREP_WORK_FIXED, PREP_WORK_PER_THRUSTER = 97, 41
+"""Floats of ``_prepare_soa``'s work space per filter: this many, plus this many per
+thruster."""
+
+
+@_jit
+def _prepare_soa(lo: int, hi: int, X: _F64, ref: _F64, dt: float, bounds: _F64, split: _F64,
+                 ff_map: _F64, drag: _F64, allocation: _F64, minv: _F64, ML: _F64,
+                 term_weight: _F64, term_row: NDArray[np.int64], gathers: NDArray[np.int64],
+                 rate: _F64, limits: _F64, xc: _F64, mask: _F64, b: _F64, db: _F64,
+                 k1: _F64, limit: float, steps: NDArray[np.int64], fac: _F64, work: _F64,
+                 which: NDArray[np.int64]) -> None:
+    """``_prepare`` for filters lo..hi-1 side by side (``_propagate_soa``'s layout: each array
+    of the block with the filter index last), the same outputs, the same bits.
+
+    Each filter's arithmetic is ``_prepare``'s, operation for operation and in the same order.
+    The thrust Jacobian's state map ``dz`` (15 x 12, ``_thrust_jacobian``) is written out by
+    its structural non-zeros (rows 0-2 in pitch and roll, rows 3-4 in x, y and yaw, the
+    identity on the errors 2-11): ``_thrust_jacobian`` skips its zeros as they come, and an
+    exact zero added to a sum from +0.0 leaves it unchanged, so the sums are the same. The
+    identity's columns make a column of ``split'`` the same for every filter. ``work``: at
+    least ``PREP_WORK_FIXED + PREP_WORK_PER_THRUSTER m`` floats per filter; ``which`` (int,
+    at least hi - lo): the saturation's binding thruster."""
+    B = hi - lo
+    m = split.shape[1] // 2
+    m2 = 2 * m
+    T = term_weight.shape[0]
+    o = 0
+    x = work[o:o + 12 * B].reshape((12, B))
+    o += 12 * B
+    mk = work[o:o + 12 * B].reshape((12, B))
+    o += 12 * B
+    f = work[o:o + 20 * B].reshape((20, B))
+    o += 20 * B
+    z = work[o:o + 15 * B].reshape((15, B))
+    o += 15 * B
+    acc = work[o:o + B]
+    o += B
+    alpha = work[o:o + B]
+    o += B
+    tau = work[o:o + 6 * B].reshape((6, B))
+    o += 6 * B
+    bb = work[o:o + 6 * B].reshape((6, B))
+    o += 6 * B
+    dbw = work[o:o + 12 * B].reshape((12, B))
+    o += 12 * B
+    kk = work[o:o + 12 * B].reshape((12, B))
+    o += 12 * B
+    ff = work[o:o + m * B].reshape((m, B))
+    o += m * B
+    parts = work[o:o + m2 * B].reshape((m2, B))
+    o += m2 * B
+    th = work[o:o + m * B].reshape((m, B))
+    o += m * B
+    dp = work[o:o + m2 * 12 * B].reshape((m2, 12, B))
+    o += m2 * 12 * B
+    dth = work[o:o + m * 12 * B].reshape((m, 12, B))
+    o += m * 12 * B
+    inside = work[o:o + m * B].reshape((m, B))  # 1.0 where the thruster is not clipped
+    tmax, tmin = limits[0], limits[1]
+    # the state clipped to its bounds and the projection's derivative
+    for i in range(B):
+        for c in range(12):
+            v, lim = X[lo + i, c, 0], bounds[c]
+            xv = min(max(v, -lim), lim)
+            mv = 1.0 if abs(v) < lim else (0.5 if abs(v) == lim else 0.0)
+            x[c, i] = xv
+            mk[c, i] = mv
+            xc[lo + i, c] = xv
+            mask[lo + i, c] = mv
+    # _feedforward
+    for j in range(m):
+        for i in range(B):
+            ff[j, i] = 0.0
+    for a in range(3):
+        d0, d1 = drag[0, a], drag[1, a]
+        for i in range(B):
+            v = ref[lo + i, 6 + a]
+            acc[i] = (d0 + d1 * abs(v)) * v
+        for j in range(m):
+            w = ff_map[a, j]
+            for i in range(B):
+                ff[j, i] += acc[i] * w
+    # _factors
+    for j in range(3):
+        for i in range(B):
+            f[j, i] = math.cos(x[3 + j, i])
+            f[3 + j, i] = math.sin(x[3 + j, i])
+    for i in range(B):
+        f[6, i] = 1.0 / f[1, i]
+    for j in range(6):
+        for i in range(B):
+            f[7 + j, i] = x[6 + j, i]
+            f[13 + j, i] = abs(x[6 + j, i])
+    for i in range(B):
+        f[19, i] = 1.0
+    for i in range(B):
+        for j in range(20):
+            fac[lo + i, j] = f[j, i]
+    # _thrust_cs: the law's input z, its parts, the saturation factor and the thrust
+    for i in range(B):
+        z[0, i] = -f[4, i]
+        z[1, i] = f[1, i] * f[3, i]
+        z[2, i] = f[1, i] * f[0, i]
+    for j in range(12):
+        for i in range(B):
+            z[3 + j, i] = x[j, i] - ref[lo + i, j]
+    for i in range(B):
+        cp, sp = f[2, i], f[5, i]
+        e0, e1 = z[3, i], z[4, i]
+        z[3, i] = cp * e0 + sp * e1
+        z[4, i] = cp * e1 - sp * e0
+        z[8, i] = (z[8, i] + math.pi) % (2.0 * math.pi) - math.pi
+    for c in range(m2):
+        for i in range(B):
+            acc[i] = 0.0
+        for r in range(15):
+            w = split[r, c]
+            if w != 0.0:
+                for i in range(B):
+                    acc[i] += z[r, i] * w
+        for i in range(B):
+            parts[c, i] = acc[i]
+    for i in range(B):
+        al = 1.0
+        if limits[2] != 0.0:
+            beyond = False
+            for j in range(m):
+                fj = parts[j, i] + parts[m + j, i]
+                if fj > tmax or fj < tmin:
+                    beyond = True
+            if beyond:
+                best = np.inf
+                for j in range(m):
+                    kept, scal = parts[j, i], parts[m + j, i]
+                    room = tmax - kept if scal > 0.0 else kept - tmin
+                    ratio = room / max(abs(scal), 1e-300)
+                    best = min(best, ratio)
+                al = min(max(best, 0.0), 1.0)
+        alpha[i] = al
+        # d alpha's binding thruster (_thrust_jacobian)
+        arg = -1
+        if al > 0.0 and al < 1.0:
+            best = np.inf
+            for j in range(m):
+                kept, scal = parts[j, i], parts[m + j, i]
+                room = tmax - kept if scal > 0.0 else kept - tmin
+                ratio = room / max(abs(scal), 1e-300)
+                if ratio < best:
+                    best, arg = ratio, j
+        which[i] = arg
+        for j in range(m):
+            fj = parts[j, i] + al * parts[m + j, i] + ff[j, i]
+            th[j, i] = min(max(fj, tmin), tmax)
+            inside[j, i] = 1.0 if (fj >= tmin) and (fj <= tmax) else 0.0
+    # dparts = split' dz over dz's structural non-zeros, each sum over r ascending from +0.0
+    for c in range(m2):
+        s0, s1, s2, s3, s4 = split[0, c], split[1, c], split[2, c], split[3, c], split[4, c]
+        s5, s6, s7, s8 = split[5, c], split[6, c], split[7, c], split[8, c]
+        for i in range(B):
+            cf, ct, cp, sf, st, sp = f[0, i], f[1, i], f[2, i], f[3, i], f[4, i], f[5, i]
+            dp[c, 0, i] = (0.0 + cp * s3) + -sp * s4
+            dp[c, 1, i] = (0.0 + sp * s3) + cp * s4
+            dp[c, 2, i] = 0.0 + 1.0 * s5
+            dp[c, 3, i] = ((0.0 + (ct * cf) * s1) + (-ct * sf) * s2) + 1.0 * s6
+            dp[c, 4, i] = (((0.0 + -ct * s0) + (-st * sf) * s1) + (-st * cf) * s2) + 1.0 * s7
+            dp[c, 5, i] = ((0.0 + z[4, i] * s3) + -z[3, i] * s4) + 1.0 * s8
+        for k in range(6, 12):
+            w = 0.0 + 1.0 * split[3 + k, c]
+            for i in range(B):
+                dp[c, k, i] = w
+    # dthrust: through the prioritised saturation where the thruster is not clipped
+    for j in range(m):
+        for k in range(12):
+            for i in range(B):
+                dth[j, k, i] = ((dp[j, k, i] + alpha[i] * dp[m + j, k, i])
+                                if inside[j, i] != 0.0 else 0.0)
+    for i in range(B):
+        arg = which[i]
+        if arg >= 0:
+            kept, scal = parts[arg, i], parts[m + arg, i]
+            sign = 1.0 if scal > 0.0 else -1.0
+            room = tmax - kept if scal > 0.0 else kept - tmin
+            for k in range(12):
+                droom = -sign * dp[arg, k, i]
+                dabs = sign * dp[m + arg, k, i]
+                dalpha = (droom * abs(scal) - room * dabs) / (scal * scal)
+                for j in range(m):
+                    if inside[j, i] != 0.0:
+                        dth[j, k, i] += parts[m + j, i] * dalpha
+    # _input_rates
+    for r in range(6):
+        for i in range(B):
+            acc[i] = 0.0
+        for j in range(m):
+            w = allocation[r, j]
+            for i in range(B):
+                acc[i] += th[j, i] * w
+        for i in range(B):
+            tau[r, i] = acc[i]
+    for r in range(6):
+        for i in range(B):
+            acc[i] = 0.0
+        for q in range(6):
+            w = minv[r, q]
+            for i in range(B):
+                acc[i] += w * tau[q, i]
+        for i in range(B):
+            bb[r, i] = acc[i]
+            b[lo + i, r] = acc[i]
+    # d b / d x = M^-1 L d thrust / d x, then the projection
+    for r in range(6):
+        for k in range(12):
+            for i in range(B):
+                dbw[k, i] = 0.0
+        for j in range(m):
+            mlj = ML[r, j]
+            if mlj != 0.0:
+                for k in range(12):
+                    for i in range(B):
+                        dbw[k, i] += mlj * dth[j, k, i]
+        for i in range(B):
+            for k in range(12):
+                db[lo + i, r, k] = dbw[k, i] * mk[k, i]
+    # _rhs_from: the first slope
+    for c in range(12):
+        for i in range(B):
+            kk[c, i] = 0.0
+    for t in range(T):
+        g0, g1, g2, g3 = gathers[0, t], gathers[1, t], gathers[2, t], gathers[3, t]
+        row, wt = term_row[t], term_weight[t]
+        for i in range(B):
+            pr = f[g0, i] * f[g1, i]
+            pr *= f[g2, i]
+            pr *= f[g3, i]
+            kk[row, i] += wt * pr
+    for c in range(6):
+        for i in range(B):
+            kk[6 + c, i] += bb[c, i]
+    for i in range(B):
+        for c in range(12):
+            k1[lo + i, c] = kk[c, i]
+    # _rate and _steps
+    for i in range(B):
+        worst = 0.0
+        for c in range(6):
+            v = x[6 + c, i]
+            speed = max(abs(v), abs(v + dt * kk[6 + c, i]))
+            worst = max(worst, rate[0, c] + rate[1, c] * speed)
+        steps[lo + i] = _steps(worst, dt, limit)
+
+
 @_jit
 def _ml(minv: _F64, allocation: _F64) -> _F64:
     """M^-1 L: d (input rates) / d thrust."""
@@ -703,9 +955,21 @@ def predict_closed_loop(X: _F64, P: _F64, Q: _F64, slot: _F64, vel: _F64, face: 
     for i in range(M):
         psi[i] = X[i, 5, 0]
     moving_setpoints(ref, slot, vel, face, lead, psi)
-    _prepare(0, M, X, ref, dt, bounds, split, ff_map, drag, allocation, minv,
-             _ml(minv, allocation), term_weight, term_row, gathers, rate, limits, xc, mask, b,
-             db, k1, MAX_STABLE_LAMBDA_H if rk4 else MAX_EULER_LAMBDA_H, steps, fac)
+    ML = _ml(minv, allocation)
+    limit = MAX_STABLE_LAMBDA_H if rk4 else MAX_EULER_LAMBDA_H
+    if M < SOA_MIN:
+        _prepare(0, M, X, ref, dt, bounds, split, ff_map, drag, allocation, minv, ML,
+                 term_weight, term_row, gathers, rate, limits, xc, mask, b, db, k1, limit,
+                 steps, fac)
+    else:  # in blocks side by side
+        B = min(M, SOA_BLOCK)
+        m = split.shape[1] // 2
+        work = np.empty((PREP_WORK_FIXED + PREP_WORK_PER_THRUSTER * m) * B)
+        which = np.empty(B, dtype=np.int64)
+        for lo in range(0, M, B):
+            _prepare_soa(lo, min(lo + B, M), X, ref, dt, bounds, split, ff_map, drag,
+                         allocation, minv, ML, term_weight, term_row, gathers, rate, limits,
+                         xc, mask, b, db, k1, limit, steps, fac, work, which)
     _propagate_blocks(X, P, Q, steps, dt, rk4, factor_state, term_weight, term_row,
                       gathers, xc, mask, b, db, k1, fac, SOA_BLOCK, jcols, jcount, pcols,
                       pcount)
