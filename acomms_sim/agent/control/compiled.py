@@ -1163,7 +1163,7 @@ SOA_BLOCK = 64
 last, fits the core's cache; the loops over the block are what the compiler vectorises)."""
 SOA_MIN = 16
 """Fewer filters than this are propagated one at a time (``_propagate``)."""
-SOA_WORK = 1488
+SOA_WORK = 1355
 """Floats of ``_propagate_soa``'s work space per filter of a block."""
 
 
@@ -1235,12 +1235,10 @@ def _propagate_soa(rows: NDArray[np.int64], X: _F64, P: _F64, Q: _F64, substeps:
     o += 6 * B
     dbs = work[o:o + 72 * B].reshape((6, 12, B))
     o += 72 * B
-    prod = work[o:o + B]
-    o += B
     Ps = work[o:o + 144 * B].reshape((12, 12, B))
     o += 144 * B
-    FP = work[o:o + 144 * B].reshape((12, 12, B))
-    o += 144 * B
+    FP = work[o:o + 12 * B].reshape((12, B))
+    o += 12 * B
     acc = work[o:o + B]
     for i in range(B):
         for r in range(12):
@@ -1256,14 +1254,9 @@ def _propagate_soa(rows: NDArray[np.int64], X: _F64, P: _F64, Q: _F64, substeps:
     nst = 4 if rk4 else 1
     for step in range(substeps):
         for s in range(nst):
-            if s == 0:
-                for c in range(12):
-                    for i in range(B):
-                        xs[c, i] = xk[c, i]
-                    for k in range(12):
-                        for i in range(B):
-                            Ds[c, k, i] = D[c, k, i]
-            else:
+            # the stage's state and flow Jacobian (the first stage's: the step's own)
+            xv, Dv = xk, D
+            if s > 0:
                 w = h if s == 3 else half
                 for c in range(12):
                     for i in range(B):
@@ -1271,6 +1264,7 @@ def _propagate_soa(rows: NDArray[np.int64], X: _F64, P: _F64, Q: _F64, substeps:
                     for k in range(12):
                         for i in range(B):
                             Ds[c, k, i] = D[c, k, i] + w * dk[s - 1, c, k, i]
+                xv, Dv = xs, Ds
             # the factors (_factors) of every filter's stage state (at the start: _prepare's)
             if step == 0 and s == 0:
                 for j in range(20):
@@ -1279,14 +1273,14 @@ def _propagate_soa(rows: NDArray[np.int64], X: _F64, P: _F64, Q: _F64, substeps:
             else:
                 for j in range(3):
                     for i in range(B):
-                        f[j, i] = math.cos(xs[3 + j, i])
-                        f[3 + j, i] = math.sin(xs[3 + j, i])
+                        f[j, i] = math.cos(xv[3 + j, i])
+                        f[3 + j, i] = math.sin(xv[3 + j, i])
                 for i in range(B):
                     f[6, i] = 1.0 / f[1, i]
                 for j in range(6):
                     for i in range(B):
-                        f[7 + j, i] = xs[6 + j, i]
-                        f[13 + j, i] = abs(xs[6 + j, i])
+                        f[7 + j, i] = xv[6 + j, i]
+                        f[13 + j, i] = abs(xv[6 + j, i])
                 for i in range(B):
                     f[19, i] = 1.0
             if step == 0 and s == 0:  # the slope at the start: _prepare's k1
@@ -1318,14 +1312,16 @@ def _propagate_soa(rows: NDArray[np.int64], X: _F64, P: _F64, Q: _F64, substeps:
             for j in range(6):
                 for i in range(B):
                     df[7 + j, i] = 1.0
-                    v = xs[6 + j, i]
+                    v = xv[6 + j, i]
                     df[13 + j, i] = 1.0 if v > 0.0 else (-1.0 if v < 0.0 else 0.0)
             for i in range(B):
                 df[19, i] = 0.0
+            # (J's possible non-zeros only: the products below read no other entry)
             for r in range(12):
-                for c in range(12):
+                for e in range(count[r]):
+                    q = cols[r, e]
                     for i in range(B):
-                        J[r, c, i] = 0.0
+                        J[r, q, i] = 0.0
             for t in range(T):
                 row, wt = term_row[t], term_weight[t]
                 for sg in range(4):
@@ -1333,15 +1329,16 @@ def _propagate_soa(rows: NDArray[np.int64], X: _F64, P: _F64, Q: _F64, substeps:
                     k = factor_state[g]
                     if k < 0:
                         continue
+                    # the other three factors in ascending order, in one pass over the block
+                    o1 = gathers[1 if sg == 0 else 0, t]
+                    o2 = gathers[2 if sg <= 1 else 1, t]
+                    o3 = gathers[2 if sg == 3 else 3, t]
                     for i in range(B):
-                        prod[i] = wt * df[g, i]
-                    for s2 in range(4):
-                        if s2 != sg:
-                            g2 = gathers[s2, t]
-                            for i in range(B):
-                                prod[i] *= f[g2, i]
-                    for i in range(B):
-                        J[row, k, i] += prod[i]
+                        pr = wt * df[g, i]
+                        pr *= f[o1, i]
+                        pr *= f[o2, i]
+                        pr *= f[o3, i]
+                        J[row, k, i] += pr
             # dk = J Ds (+ [0; db]); at the start Ds is the diagonal mask, so only each
             # J[r, q] Ds[q, q] lands (the other products are exact zeros)
             first = step == 0 and s == 0
@@ -1353,11 +1350,11 @@ def _propagate_soa(rows: NDArray[np.int64], X: _F64, P: _F64, Q: _F64, substeps:
                     q = cols[r, e]
                     if first:
                         for i in range(B):
-                            dk[s, r, q, i] += J[r, q, i] * Ds[q, q, i]
+                            dk[s, r, q, i] += J[r, q, i] * Dv[q, q, i]
                     else:
                         for k in range(12):
                             for i in range(B):
-                                dk[s, r, k, i] += J[r, q, i] * Ds[q, k, i]
+                                dk[s, r, k, i] += J[r, q, i] * Dv[q, k, i]
                 if r >= 6:
                     for k in range(12):
                         for i in range(B):
@@ -1387,20 +1384,18 @@ def _propagate_soa(rows: NDArray[np.int64], X: _F64, P: _F64, Q: _F64, substeps:
         for c in range(12):
             for i in range(B):
                 Ps[q, c, i] = P[rows[i], q, c]
-    _block_covariance(D, Ps, FP, acc, dcols, dcount)
-    for r in range(12):
-        for c in range(12):
-            for i in range(B):
-                P[rows[i], r, c] = Ps[r, c, i] + Q[r, c]
+    _block_covariance(D, Ps, FP, acc, dcols, dcount, P, rows, Q)
 
 
 @_jit
-def _block_covariance(D: _F64, P: _F64, FP: _F64, acc: _F64, dcols: NDArray[np.int64],
-                      dcount: NDArray[np.int64]) -> None:
-    """P <- D P D' for the block's filters side by side (12 x 12 x B each), in place: first
-    FP = D P, then the upper triangle of FP D', mirrored. Each sum over q ascending from +0.0
-    and over D's possible non-zeros only (``dcols``, ``dcount``: the others add exact zeros,
-    which leave a sum from +0.0 unchanged)."""
+def _block_covariance(D: _F64, Ps: _F64, FP: _F64, acc: _F64, dcols: NDArray[np.int64],
+                      dcount: NDArray[np.int64], P: _F64, rows: NDArray[np.int64],
+                      Q: _F64) -> None:
+    """P[rows[i]] = D Ps D' + Q for the block's filters side by side (D and Ps 12 x 12 x B
+    each), into the bank's P (M, 12, 12): row r of FP = D Ps (``FP``: 12 x B, one row), then
+    row r of the upper triangle of FP D' (which reads row r of FP only), mirrored. Each sum
+    over q ascending from +0.0 and over D's possible non-zeros only (``dcols``, ``dcount``:
+    the others add exact zeros, which leave a sum from +0.0 unchanged)."""
     B = D.shape[2]
     for r in range(12):
         for c in range(12):
@@ -1409,20 +1404,20 @@ def _block_covariance(D: _F64, P: _F64, FP: _F64, acc: _F64, dcols: NDArray[np.i
             for e in range(dcount[r]):
                 q = dcols[r, e]
                 for i in range(B):
-                    acc[i] += D[r, q, i] * P[q, c, i]
+                    acc[i] += D[r, q, i] * Ps[q, c, i]
             for i in range(B):
-                FP[r, c, i] = acc[i]
-    for r in range(12):
+                FP[c, i] = acc[i]
         for c in range(r, 12):
             for i in range(B):
                 acc[i] = 0.0
             for e in range(dcount[c]):
                 q = dcols[c, e]
                 for i in range(B):
-                    acc[i] += FP[r, q, i] * D[c, q, i]
+                    acc[i] += FP[q, i] * D[c, q, i]
+            qa, qb = Q[r, c], Q[c, r]
             for i in range(B):
-                P[r, c, i] = acc[i]
-                P[c, r, i] = acc[i]
+                P[rows[i], r, c] = acc[i] + qa
+                P[rows[i], c, r] = acc[i] + qb
 
 
 def plant_step(x: _F64, ref: _F64, c: LawConstants, dt: float, substeps: int | None,
