@@ -728,9 +728,10 @@ def _prepare_soa(lo: int, hi: int, X: _F64, ref: _F64, dt: float, bounds: _F64, 
     inside = work[o:o + m * B].reshape((m, B))  # 1.0 where the thruster is not clipped
     tmax, tmin = limits[0], limits[1]
     # the state clipped to its bounds and the projection's derivative
-    for i in range(B):
-        for c in range(12):
-            v, lim = X[lo + i, c, 0], bounds[c]
+    for c in range(12):
+        lim = bounds[c]
+        for i in range(B):
+            v = X[lo + i, c, 0]
             xv = min(max(v, -lim), lim)
             mv = 1.0 if abs(v) < lim else (0.5 if abs(v) == lim else 0.0)
             x[c, i] = xv
@@ -763,8 +764,8 @@ def _prepare_soa(lo: int, hi: int, X: _F64, ref: _F64, dt: float, bounds: _F64, 
             f[13 + j, i] = abs(x[6 + j, i])
     for i in range(B):
         f[19, i] = 1.0
-    for i in range(B):
-        for j in range(20):
+    for j in range(20):
+        for i in range(B):
             fac[lo + i, j] = f[j, i]
     # _thrust_cs: the law's input z, its parts, the saturation factor and the thrust
     for i in range(B):
@@ -888,8 +889,8 @@ def _prepare_soa(lo: int, hi: int, X: _F64, ref: _F64, dt: float, bounds: _F64, 
                 for k in range(12):
                     for i in range(B):
                         dbw[k, i] += mlj * dth[j, k, i]
-        for i in range(B):
-            for k in range(12):
+        for k in range(12):
+            for i in range(B):
                 db[lo + i, r, k] = dbw[k, i] * mk[k, i]
     # _rhs_from: the first slope
     for c in range(12):
@@ -906,8 +907,8 @@ def _prepare_soa(lo: int, hi: int, X: _F64, ref: _F64, dt: float, bounds: _F64, 
     for c in range(6):
         for i in range(B):
             kk[6 + c, i] += bb[c, i]
-    for i in range(B):
-        for c in range(12):
+    for c in range(12):
+        for i in range(B):
             k1[lo + i, c] = kk[c, i]
     # _rate and _steps
     for i in range(B):
@@ -949,9 +950,12 @@ def predict_closed_loop(X: _F64, P: _F64, Q: _F64, slot: _F64, vel: _F64, face: 
     does not depend on the others in the call.
     """
     M = X.shape[0]
-    ref, xc, mask = np.zeros((M, 12)), np.empty((M, 12)), np.empty((M, 12))
-    b, db, k1 = np.empty((M, 6)), np.empty((M, 6, 12)), np.empty((M, 12))
-    psi, steps, fac = np.empty(M), np.empty(M, dtype=np.int64), np.empty((M, 20))
+    # the prepared filters' arrays indexed [filter, ...] but stored filter index last, as the
+    # blocks side by side read and write them (one filter's values far apart)
+    ref, xc, mask = np.zeros((M, 12)), np.empty((12, M)).T, np.empty((12, M)).T
+    b, k1 = np.empty((6, M)).T, np.empty((12, M)).T
+    db = np.empty((6, 12, M)).transpose((2, 0, 1))
+    psi, steps, fac = np.empty(M), np.empty(M, dtype=np.int64), np.empty((20, M)).T
     for i in range(M):
         psi[i] = X[i, 5, 0]
     moving_setpoints(ref, slot, vel, face, lead, psi)
@@ -1240,12 +1244,14 @@ def _propagate_soa(rows: NDArray[np.int64], X: _F64, P: _F64, Q: _F64, substeps:
     FP = work[o:o + 12 * B].reshape((12, B))
     o += 12 * B
     acc = work[o:o + B]
-    for i in range(B):
-        for r in range(12):
+    for r in range(12):
+        for i in range(B):
             xk[r, i] = xc[rows[i], r]
-        for r in range(6):
+    for r in range(6):
+        for i in range(B):
             bs[r, i] = b[rows[i], r]
-            for k in range(12):
+        for k in range(12):
+            for i in range(B):
                 dbs[r, k, i] = db[rows[i], r, k]
     for r in range(12):
         for c in range(12):
