@@ -20,11 +20,17 @@ import sys
 from pathlib import Path
 from typing import Any
 
-WORKER_PRELOAD = ("distributed", "acomms_sim.sweep", "acomms_sim.runner",
-                  "acomms_sim.scenario.load", "acomms_sim.scenario.build")
+WORKER_PRELOAD = ("distributed", "acomms_sim.runner", "acomms_sim.scenario.load",
+                  "acomms_sim.scenario.build", "acomms_sim.sweep")
 """What the local workers' fork server imports before it forks them: Dask's worker and
 everything one run needs (numpy, pandas, pyarrow, scipy, pydantic and filterpy come with
-them)."""
+them). This module comes last (``acomms_sim.sweep`` imports it), and in the server its import
+ends with :func:`warm_up`."""
+
+SERVER_MARK = "ACOMMS_SIM_WORKER_SERVER"
+"""In the environment the fork server is started with, and only there (it is taken out of
+the server's environment before a worker is forked, and out of the caller's once the server is
+started): tells this module, when the server imports it, that it is in the server."""
 
 METHOD = "distributed.worker.multiprocessing-method"
 ENVIRON = "distributed.nanny.pre-spawn-environ"
@@ -109,6 +115,48 @@ def start_worker_server() -> bool:
             get_mp_context()  # Dask sets its own preload list once: before ours, not after
     os.environ.update(env)  # what a Nanny does before it spawns (see its docstring)
     ctx.set_forkserver_preload(list(WORKER_PRELOAD))
-    forkserver.ensure_running()
+    before = os.environ.get(SERVER_MARK)
+    os.environ[SERVER_MARK] = "1"
+    try:
+        forkserver.ensure_running()
+    finally:
+        if before is None:
+            del os.environ[SERVER_MARK]
+        else:
+            os.environ[SERVER_MARK] = before
     _started_env = dict(env)
     return True
+
+
+def warm_up() -> None:
+    """Load, in this process, what a run would otherwise load on its first call: numba's
+    compiled kernels (``compiled.warm_up`` on the default vehicle's control law: from numba's
+    cache, about 0.4 s of CPU, 0.3 s of it numba's own set-up on its first kernel) and the
+    modules a first run imports lazily (pyarrow's pandas conversion, pydantic's type adapter).
+
+    Called by the fork server at the end of its imports, so that every worker, a fork of it,
+    has them (a worker's first run then costs what the others do, not 0.5 s more; once for the
+    sweep instead of once per worker). Nothing a run computes is kept: the kernels are
+    numba's, and loading them sets no state a run reads, so the results do not change (tested
+    byte for byte). Best effort: an error here leaves the loading to the first run, as before.
+    """
+    import importlib
+
+    try:
+        from acomms_sim.agent.control import compiled
+        from acomms_sim.agent.control.lqr import design_lqr
+        from acomms_sim.agent.dynamics.params import VehicleParams
+
+        params = VehicleParams()
+        compiled.warm_up(compiled.law_constants(design_lqr(params), params))
+    except Exception:  # noqa: BLE001 - the first run loads them instead
+        pass
+    for name in ("pyarrow.pandas_compat", "pydantic.type_adapter"):
+        try:
+            importlib.import_module(name)
+        except ImportError:
+            pass
+
+
+if os.environ.pop(SERVER_MARK, None) == "1":  # this process is the fork server
+    warm_up()

@@ -144,11 +144,15 @@ def summary(wall: float, events: list[tuple[float, int, float, str]]) -> list[st
             ("main: validation on the workers done", at("exit _check_on", main)),
             ("main: results written", at("exit _write_results", main)),
             ("main: exit", at("atexit", main))]
+    first_fork = min((t for t, p, _, e in events if e == "forked" and role.get(p, "")
+                      .startswith("worker")), default=float("inf"))
+    ready = [(t, c) for t, p, c, e in events
+             if p == server and e.startswith("imported ") and t < first_fork]
     if server is not None:
         rows[2:2] = [("server: interpreter up", at("start server", server)),
                      ("server: distributed imported", at("imported distributed", server)),
-                     ("server: acomms_sim.runner imported (preload done)",
-                      at("imported acomms_sim.runner", server))]
+                     ("server: ready (its preload's last import done)",
+                      ready[-1] if ready else (float("nan"), float("nan")))]
     for label, (t, c) in sorted(rows, key=lambda r: r[1][0]):
         out.append(f"  {t:6.2f} s  {label}  (that process's CPU so far {c:.2f} s)")
     for pid, r in sorted(role.items(), key=lambda x: x[1]):
@@ -172,9 +176,8 @@ def summary(wall: float, events: list[tuple[float, int, float, str]]) -> list[st
     end = at("atexit", main)[1]
     out.append(f"  main CPU: {before:.2f} s before the runs, {after - before:.2f} s during them, "
                f"{end - after:.2f} s after")
-    if server is not None:
-        t, c = at("imported acomms_sim.runner", server)
-        out.append(f"  server CPU: {c:.2f} s at the end of its preload, "
+    if server is not None and ready:
+        out.append(f"  server CPU: {ready[-1][1]:.2f} s when ready, "
                    f"{at('atexit', server, last=True)[1]:.2f} s at exit")
     return out
 

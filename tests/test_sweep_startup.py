@@ -208,3 +208,48 @@ def test_the_cli_reports_a_bad_run_before_it_touches_the_folder(tmp_path):
     assert out.stderr == info.value.format() + "\n"
     assert out.stderr.startswith(f"{p}:5:3: grid.comms.byte_rate: ")
     assert not (tmp_path / "out").exists()
+
+
+_KERNELS = ("{n: len(k.signatures) for n, k in vars(__import__("
+            "'acomms_sim.agent.control.compiled', fromlist=['_'])).items() "
+            "if hasattr(k, 'signatures')}")
+"""An expression: each compiled kernel's count of loaded overloads (numba's ``signatures``)."""
+
+
+def test_workers_are_forked_with_the_kernels_loaded_and_without_the_mark(tmp_path):
+    # a fresh interpreter with the workers' imports has loaded no kernel; a worker, before its
+    # first task, has loaded them (the server's warm_up): a paper-fig5 run (its plant on the
+    # kernels) then loads none more; the server's mark is in neither the worker's environment
+    # nor this process's; the run's trace is byte for byte the same run's in this process
+    import contextlib
+
+    from dask.distributed import Client
+
+    import acomms_sim
+    from acomms_sim.sweep import WORKER_PRELOAD, _local_cluster, run_one, start_worker_server
+    from acomms_sim.worker_server import SERVER_MARK
+
+    if not start_worker_server():
+        pytest.skip("no fork server on this platform")
+    assert SERVER_MARK not in os.environ
+    fresh = json.loads(_python(
+        "import json\n" + "".join(f"import {m}\n" for m in WORKER_PRELOAD)
+        + f"print(json.dumps({_KERNELS}))\n"))
+    assert fresh and set(fresh.values()) == {0}
+    overrides = ("duration=3",)
+    with contextlib.ExitStack() as stack:
+        client = stack.enter_context(Client(_local_cluster(1, stack)))
+        (before,) = client.run(eval, _KERNELS).values()
+        (marked,) = client.run(eval, f"{SERVER_MARK!r} in __import__('os').environ").values()
+        row = client.submit(run_one, "paper-fig5", overrides, 5, str(tmp_path / "w"),
+                            pure=False).result()
+        (after,) = client.run(eval, _KERNELS).values()
+    assert row["status"] == "ok", row
+    assert marked is False
+    assert before == after
+    assert set(before) == set(fresh) and sum(before.values()) > 0
+    assert all(before[k] > 0 for k in ("advance_plant", "predict_closed_loop", "joseph_update"))
+    acomms_sim.run(acomms_sim.load_scenario("paper-fig5", list(overrides), seed=5),
+                   tmp_path / "here")
+    assert ((tmp_path / "w" / "trace.jsonl").read_bytes()
+            == (tmp_path / "here" / "trace.jsonl").read_bytes())
