@@ -442,13 +442,32 @@ def _client(scheduler: str | None, workers: int | None, stack: Any) -> Any:
     return client
 
 
+LOCAL_SETTINGS = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "2s",
+}
+"""Dask settings of a sweep's local cluster, each where the user's configuration leaves Dask's
+default: what only a dashboard reads (a local sweep's has none) sampled less or not at all.
+The workers' statistical profiler samples the running task's stack every 10 ms (about a tenth
+of a paper-fig5 run's CPU); the event loops' tick check, every 20 ms in the scheduler, each
+nanny, worker and the client, only warns of a loop blocked for more than
+``distributed.admin.tick.limit`` (3 s, unchanged); the system monitor's CPU and memory samples,
+every 0.5 s, feed the dashboard (the nannies' memory limit has its own check, unchanged). An
+idle 2-worker cluster's own process went from about 4 % of a core to 2 %."""
+
+
 def _local_cluster(workers: int | None, stack: Any) -> Any:
     """A local cluster of ``workers`` processes (default: the cores), one thread each, that
     fork from the server of :func:`start_worker_server` (its start method held in ``stack``
-    while the cluster lives, so a restarted worker forks too)."""
+    while the cluster lives, so a restarted worker forks too), with :data:`LOCAL_SETTINGS`."""
     import dask
     from dask.distributed import LocalCluster
 
+    defaults = dask.config.merge(*dask.config.defaults)
+    stack.enter_context(dask.config.set({
+        key: value for key, value in LOCAL_SETTINGS.items()
+        if dask.config.get(key) == dask.config.get(key, config=defaults)}))
     if start_worker_server():
         stack.enter_context(dask.config.set(
             {"distributed.worker.multiprocessing-method": "forkserver"}))

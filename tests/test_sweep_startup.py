@@ -253,3 +253,28 @@ def test_workers_are_forked_with_the_kernels_loaded_and_without_the_mark(tmp_pat
                    tmp_path / "here")
     assert ((tmp_path / "w" / "trace.jsonl").read_bytes()
             == (tmp_path / "here" / "trace.jsonl").read_bytes())
+
+
+def test_a_local_cluster_samples_less_unless_the_user_set_it():
+    # the workers run no statistical profiler (no "profile" callback) and tick every second,
+    # the system monitor every 2 s; a value the user's configuration sets (a 50 ms tick) wins
+    import contextlib
+
+    import dask
+    from dask.distributed import Client
+
+    from acomms_sim.sweep import _local_cluster
+
+    keys = ("distributed.worker.profile.enabled", "distributed.admin.tick.interval",
+            "distributed.admin.system-monitor.interval")
+    for user, tick in (({}, "1s"), ({"distributed.admin.tick.interval": "50ms"}, "50ms")):
+        with dask.config.set(user), contextlib.ExitStack() as stack:
+            client = stack.enter_context(Client(_local_cluster(1, stack)))
+            (seen,) = client.run(lambda dask_worker: (
+                [dask.config.get(k) for k in keys],
+                "profile" in dask_worker.periodic_callbacks,
+                dask_worker.periodic_callbacks["tick"].callback_time)).values()
+            here = client.cluster.scheduler.periodic_callbacks["tick"].callback_time
+        assert list(seen) == [[False, tick, "2s"], False, {"1s": 1000, "50ms": 50}[tick]]
+        assert here == {"1s": 1000, "50ms": 50}[tick]
+    assert dask.config.get("distributed.admin.tick.interval") == "20ms"  # not left set here
