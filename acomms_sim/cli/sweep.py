@@ -88,8 +88,10 @@ def sweep_command(
     if is_terminal():
         from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemainingColumn
 
+        # redrawn twice a second, not rich's default 10: about 0.5 % of a core instead of 2 %,
+        # taken from the workers while the runs go (docs/performance.md, "Sweeps")
         progress = Progress("[bold]sweep", BarColumn(), MofNCompleteColumn(),
-                            TimeRemainingColumn(), transient=True)
+                            TimeRemainingColumn(), transient=True, refresh_per_second=2)
         progress.start()
         task = progress.add_task("runs", total=total)
 
