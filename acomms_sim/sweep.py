@@ -449,8 +449,8 @@ LOCAL_SETTINGS = {
 }
 """Dask settings of a sweep's local cluster, each where the user's configuration leaves Dask's
 default: what only a dashboard reads (a local sweep's has none) sampled less or not at all.
-The workers' statistical profiler samples the running task's stack every 10 ms (about a tenth
-of a paper-fig5 run's CPU); the event loops' tick check, every 20 ms in the scheduler, each
+The workers' statistical profiler samples the running task's stack every 10 ms (about 4 % of a
+worker's CPU on paper-fig5 runs); the event loops' tick check, every 20 ms in the scheduler, each
 nanny, worker and the client, only warns of a loop blocked for more than
 ``distributed.admin.tick.limit`` (3 s, unchanged); the system monitor's CPU and memory samples,
 every 0.5 s, feed the dashboard (the nannies' memory limit has its own check, unchanged). An

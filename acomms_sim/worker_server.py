@@ -136,9 +136,11 @@ def warm_up() -> None:
 
     Called by the fork server at the end of its imports, so that every worker, a fork of it,
     has them (a worker's first run then costs what the others do, not 0.5 s more; once for the
-    sweep instead of once per worker). Nothing a run computes is kept: the kernels are
-    numba's, and loading them sets no state a run reads, so the results do not change (tested
-    byte for byte). Best effort: an error here leaves the loading to the first run, as before.
+    sweep instead of once per worker). What it leaves behind besides the loaded kernels is
+    keyed by its own objects: the default vehicle's gains and their ``LawConstants`` (compared
+    by identity, so ``compiled``'s pattern cache entry for them is never a run's), so no run
+    reads it and the results do not change (tested byte for byte). Best effort: an error here
+    leaves the loading to the first run, as before.
     """
     import importlib
 
