@@ -40,7 +40,7 @@ from acomms_sim.agent.behaviour.base import (
     TargetFix,
 )
 from acomms_sim.agent.control.autopilot import force_to_thrust
-from acomms_sim.agent.control.compiled import closed_loop_predict, law_constants, warm_up
+from acomms_sim.agent.control.compiled import closed_loop_call, law_constants, warm_up
 from acomms_sim.agent.control.lqr import LQRGains
 from acomms_sim.agent.dynamics.params import VehicleParams
 from acomms_sim.agent.estimation.bank import EstimatorBank
@@ -268,8 +268,14 @@ class ClosedLoopPredictor:
         for a, rows in zip(agents, self.rows, strict=True):
             a.bind_plans(self.slot[rows], self.vel[rows], self.face[rows], self.plan_t[rows])
         self.Q = agents[0].bank.Q12
+        self.banks = [a.bank for a in agents]
         if self.law is not None:
             warm_up(self.law)
+            # the kernel's arguments bound once: these arrays are predicted in place at every
+            # step (the plans are views of slot, vel, face and plan_t; lead is set in place)
+            self._call = closed_loop_call(self.X, self.P, self.Q, self.slot, self.vel,
+                                          self.face, self.lead, s.estimation_dt, self.law,
+                                          STATE_BOUNDS, s.predict_method == "rk4")
 
     def tick(self, k: int, t: float) -> None:
         if k % self.every == 0 and k > 0:
@@ -281,11 +287,10 @@ class ClosedLoopPredictor:
         if self.law is not None:
             # the agents' plans are views of slot, vel, face and plan_t (bind_plans)
             np.subtract(t - s.estimation_dt, self.plan_t, out=self.lead)
-            closed_loop_predict(self.X, self.P, self.Q, self.slot, self.vel, self.face,
-                                self.lead, s.estimation_dt, self.law, STATE_BOUNDS,
-                                rk4=s.predict_method == "rk4")
-            for a in self.agents:
-                a.bank.stepped()
+            kernel, args = self._call
+            kernel(*args)
+            for bank in self.banks:
+                bank.stepped()
             return
         xs, refs = [], []
         for a in self.agents:

@@ -47,8 +47,8 @@ from acomms_sim.agent.dynamics.integrators import MAX_EULER_LAMBDA_H, MAX_STABLE
 from acomms_sim.agent.dynamics.params import VehicleParams
 from acomms_sim.agent.dynamics.rigid_body import polynomial_form
 
-__all__ = ["LawConstants", "advance_plant", "closed_loop_predict", "gauss_markov",
-           "delayed_update", "joseph_update", "kernel_args", "linear_predict",
+__all__ = ["LawConstants", "advance_plant", "closed_loop_call", "closed_loop_predict",
+           "gauss_markov", "delayed_update", "joseph_update", "kernel_args", "linear_predict",
            "law_constants", "moving_setpoints", "patterns", "plant_step", "predict_closed_loop",
            "warm_up"]
 
@@ -1449,8 +1449,18 @@ def closed_loop_predict(X: _F64, P: _F64, Q: _F64, slot: _F64, vel: _F64, face: 
     one each)."""
     leads = (np.full(len(X), lead) if isinstance(lead, float | int)
              else np.asarray(lead, dtype=np.float64))
-    predict_closed_loop(X, P, Q, slot, vel, face, leads, float(dt), rk4, bounds,
-                        _FACTOR_STATE, *patterns(c, rk4), *_args(c))
+    kernel, args = closed_loop_call(X, P, Q, slot, vel, face, leads, dt, c, bounds, rk4)
+    kernel(*args)
+
+
+def closed_loop_call(X: _F64, P: _F64, Q: _F64, slot: _F64, vel: _F64, face: _F64,
+                     lead: _F64, dt: float, c: LawConstants, bounds: _F64,
+                     rk4: bool = False) -> tuple[Any, tuple[Any, ...]]:
+    """``predict_closed_loop`` and its arguments, bound once: ``kernel(*args)`` is
+    ``closed_loop_predict`` of these arrays (``lead`` (M,)) as they are when it is called (a
+    caller that predicts the same arrays at every step saves the binding, ClosedLoopPredictor)."""
+    return predict_closed_loop, (X, P, Q, slot, vel, face, lead, float(dt), bool(rk4), bounds,
+                                 _FACTOR_STATE, *patterns(c, rk4), *_args(c))
 
 
 _I64 = NDArray[np.int64]
