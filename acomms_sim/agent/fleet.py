@@ -55,7 +55,7 @@ from acomms_sim.agent.dynamics.params import VehicleParams
 from acomms_sim.agent.navigation import NavigationError
 from acomms_sim.agent.planner import Planner, moving_setpoint
 from acomms_sim.agent.plant import Plant
-from acomms_sim.agent.recorder import Recorder
+from acomms_sim.agent.recorder import EstimateLayout, Recorder
 from acomms_sim.agent.tracking import Pinger
 from acomms_sim.link.packet import Packet, PositionMessage
 from acomms_sim.link.records import RxRecord
@@ -153,9 +153,9 @@ class Fleet:
             subjects = self._estimate_batch.subjects
             self._batch_rows = self._rows_of([s for ss in subjects for s in ss])
             bounds = np.cumsum([0, *map(len, subjects)]).tolist()
-            self._batch_blocks = [(a, ss, bounds[j], bounds[j + 1])
-                                  for j, (a, ss) in enumerate(zip(self.ids, subjects,
-                                                                  strict=True))]
+            self._batch_layout = EstimateLayout(tuple(
+                (a, tuple(ss), bounds[j], bounds[j + 1])
+                for j, (a, ss) in enumerate(zip(self.ids, subjects, strict=True))))
         # the agents' processes first, so that each asks for its first wake-up before the
         # clock's first tick
         self.agent_processes = [env.process(b.run(ctx))
@@ -286,10 +286,8 @@ class Fleet:
         batch = self._estimate_batch
         if batch is not None:
             positions, cov6 = batch(t)
-            truths = x[self._batch_rows, :3]
-            for a, subjects, lo, hi in self._batch_blocks:
-                recorder.estimates(t, a, subjects, positions[lo:hi], cov6[lo:hi],
-                                   truths[lo:hi])
+            recorder.estimates_stacked(t, self._batch_layout, positions, cov6,
+                                       x[self._batch_rows, :3])
             recorder.emit()
             return
         for b, a in zip(self.behaviours, self.ids, strict=True):

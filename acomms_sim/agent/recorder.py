@@ -50,6 +50,12 @@ class Sample:
         rest), its horizontal speed as ``u`` and vertical speed as ``w``, the rest 0.
     estimates : list of EstimateBlock
         One per observer that reported estimates, in agent order.
+    stacked : tuple, optional
+        Every observer's estimates as one block ``(layout, positions (M, 3), covariances (M,
+        6), truths (M, 3))``, ``layout`` an ``EstimateLayout`` (the fleet's batched estimates,
+        ``Recorder.estimates_stacked``): what a sink that declares ``takes_stacked = True``
+        receives instead of ``estimates``; for any other sink the recorder splits it into
+        ``estimates`` first.
     rows : ndarray, shape (n + 1, 16), optional
         The sample as states.parquet's rows, in agent order then the target's: ``x`` and
         ``ref`` side by side, the target's state row with a NaN set-point. The recorder's
@@ -64,6 +70,34 @@ class Sample:
     target: NDArray[np.float64]
     estimates: list[EstimateBlock] = field(default_factory=list)
     rows: NDArray[np.float64] | None = None
+    stacked: tuple[Any, ...] | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class EstimateLayout:
+    """Which rows of a stacked block of estimates are whose (fixed for a run): ``blocks``, per
+    observer in agent order, ``(observer, subjects, lo, hi)``, its subjects' rows ``lo:hi``;
+    ``observers`` and ``subjects``, the names row by row."""
+
+    blocks: tuple[tuple[str, tuple[str, ...], int, int], ...]
+
+    @property
+    def observers(self) -> list[str]:
+        return [o for o, subjects, _, _ in self.blocks for _ in subjects]
+
+    @property
+    def subjects(self) -> list[str]:
+        return [s for _, subjects, _, _ in self.blocks for s in subjects]
+
+    @property
+    def rows(self) -> int:
+        return self.blocks[-1][3] if self.blocks else 0
+
+    def split(self, positions: NDArray[np.float64], cov6: NDArray[np.float64],
+              truths: NDArray[np.float64]) -> list[EstimateBlock]:
+        """The stacked block as one ``EstimateBlock`` per observer (views)."""
+        return [(o, list(subjects), positions[lo:hi], cov6[lo:hi], truths[lo:hi])
+                for o, subjects, lo, hi in self.blocks]
 
 
 class RecordSink(Protocol):
@@ -157,10 +191,21 @@ class Recorder:
         assert self._pending is not None and self._pending.t == t, "estimates before states"
         self._pending.estimates.append((observer, subjects, positions, cov6, truths))
 
+    def estimates_stacked(self, t: float, layout: EstimateLayout,
+                          positions: NDArray[np.float64], cov6: NDArray[np.float64],
+                          truths: NDArray[np.float64]) -> None:
+        """Every observer's estimates at once, rows as ``layout`` says, in the sample begun at
+        ``t`` (the same records as ``estimates`` observer by observer)."""
+        assert self._pending is not None and self._pending.t == t, "estimates before states"
+        self._pending.stacked = (layout, positions, cov6, truths)
+
     def emit(self) -> None:
         """Hand the sample begun by ``states`` to the sink."""
         if self._pending is not None:
             sample, self._pending = self._pending, None
+            if sample.stacked is not None and not getattr(self.sink, "takes_stacked", False):
+                sample.estimates += sample.stacked[0].split(*sample.stacked[1:])
+                sample.stacked = None
             self.sink.sample(sample)
 
     def plans(self, t: float, views: Sequence[Any]) -> None:

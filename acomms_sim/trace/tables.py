@@ -36,7 +36,7 @@ if TYPE_CHECKING:
 
     from acomms_sim.agent.recorder import Sample
 
-__all__ = ["ESTIMATE_COLUMNS", "STATE_COLUMNS", "TableSink", "estimate_frame",
+__all__ = ["ESTIMATE_COLUMNS", "STATE_COLUMNS", "TableSink", "estimate_frame", "stacked_frame",
            "system_memory_pool"]
 
 STATE_COLUMNS = ["t", "id", "x", "y", "z", "roll", "pitch", "yaw", "u", "v", "w", "p", "q", "r",
@@ -83,18 +83,46 @@ def estimate_frame(blocks: list[tuple[Any, ...]],
         key = tuple(b[2])
         codes = subject_codes.get(key)
         if codes is None:
-            codes = subject_codes[key] = np.array([code.get(str(s), -1) for s in key],
-                                                  dtype=np.int64)
+            codes = subject_codes[key] = _codes(code, key)
         subjects.append(codes)
-    observers = np.array([code.get(str(b[1]), -1) for b in blocks], dtype=np.int64)
-    est = np.concatenate([b[3] for b in blocks])
-    cov = np.concatenate([b[4] for b in blocks])
-    e = est - np.concatenate([b[5] for b in blocks])
-    # the columns in their order, made once (no insertion, no reordering copy)
+    return _coded_frame(
+        np.repeat([b[0] for b in blocks], m).astype(float),
+        np.repeat(_codes(code, [b[1] for b in blocks]), m), np.concatenate(subjects),
+        np.concatenate([b[3] for b in blocks]), np.concatenate([b[4] for b in blocks]),
+        np.concatenate([b[5] for b in blocks]), dtype)
+
+
+def stacked_frame(entries: list[tuple[Any, ...]], dtype: pd.CategoricalDtype) -> pd.DataFrame:
+    """``estimate_frame`` of samples whose estimates came stacked ``(t, layout, positions (M,
+    3), covariances (M, 6), truths (M, 3))``, one layout (``agent.recorder.EstimateLayout``)
+    for all: the same rows, observer by observer within each sample, with the names' codes
+    tiled from the layout's instead of gathered block by block."""
+    layout = entries[0][1]
+    code = {c: k for k, c in enumerate(dtype.categories)}
+    k, M = len(entries), layout.rows
+    return _coded_frame(
+        np.repeat(np.array([e[0] for e in entries], dtype=float), M),
+        np.tile(_codes(code, layout.observers), k), np.tile(_codes(code, layout.subjects), k),
+        np.concatenate([e[2] for e in entries]), np.concatenate([e[3] for e in entries]),
+        np.concatenate([e[4] for e in entries]), dtype)
+
+
+def _codes(code: dict[str, int], names: Sequence[Any]) -> NDArray[np.int64]:
+    """The categories' codes of ``names`` (-1, missing, for a name outside them)."""
+    return np.array([code.get(str(n), -1) for n in names], dtype=np.int64)
+
+
+def _coded_frame(t: NDArray[np.float64], observers: NDArray[np.int64],
+                 subjects: NDArray[np.int64], est: NDArray[np.float64],
+                 cov: NDArray[np.float64], truth: NDArray[np.float64],
+                 dtype: pd.CategoricalDtype) -> pd.DataFrame:
+    """The estimates table from its columns, the names as codes of ``dtype``: made in one go,
+    the columns in their order (no insertion, no reordering copy)."""
+    e = est - truth
     return pd.DataFrame({
-        "t": np.repeat([b[0] for b in blocks], m).astype(float),
-        "observer": pd.Categorical.from_codes(np.repeat(observers, m), dtype=dtype),
-        "subject": pd.Categorical.from_codes(np.concatenate(subjects), dtype=dtype),
+        "t": t,
+        "observer": pd.Categorical.from_codes(observers, dtype=dtype),
+        "subject": pd.Categorical.from_codes(subjects, dtype=dtype),
         "x": est[:, 0], "y": est[:, 1], "z": est[:, 2],
         "var_x": cov[:, 0], "var_y": cov[:, 1], "var_z": cov[:, 2],
         "cov_xy": cov[:, 3], "cov_xz": cov[:, 4], "cov_yz": cov[:, 5],
@@ -224,6 +252,9 @@ class TableSink:
         :data:`GROUP_ROWS`.
     """
 
+    takes_stacked = True
+    """A sample's estimates may come stacked (``agent.recorder.Sample.stacked``)."""
+
     def __init__(self, vehicles: Sequence[str], statics: dict[str, tuple[float, float, float]],
                  out: Path | None = None, *, formation: Any = None, estimation: Any = None,
                  group_rows: int | None = None) -> None:
@@ -249,6 +280,7 @@ class TableSink:
                                 ("t", "observer", "subject"))
         self._samples: list[tuple[float, NDArray[np.float64]]] = []  # (t, state rows)
         self._blocks: list[tuple[Any, ...]] = []
+        self._stacked: list[tuple[Any, ...]] = []  # (t, layout, positions, cov6, truths)
         self._block_rows = 0
         self.closed = False
 
@@ -271,6 +303,9 @@ class TableSink:
                 rows[n, :12] = s.target
                 rows[n, 12:] = np.nan
             self._samples.append((s.t, rows))
+            if s.stacked is not None and s.stacked[0].rows:
+                self._stacked.append((s.t, *s.stacked))
+                self._block_rows += s.stacked[0].rows
             for block in s.estimates:
                 if len(block[1]):
                     self._blocks.append((s.t, *block))
@@ -316,9 +351,17 @@ class TableSink:
 
     def _write_estimates(self) -> None:
         blocks, self._blocks, self._block_rows = self._blocks, [], 0
-        if not blocks:
-            return
-        frame = estimate_frame(blocks, self._est_dtype)
+        stacked, self._stacked = self._stacked, []
+        if stacked and not blocks and all(e[1] is stacked[0][1] for e in stacked):
+            frame = stacked_frame(stacked, self._est_dtype)  # (a run's samples all alike)
+        else:
+            if stacked:  # (samples of both kinds: in time order, observer by observer)
+                blocks = sorted(blocks + [(e[0], *b) for e in stacked
+                                          for b in e[1].split(*e[2:])],
+                                key=lambda b: b[0])
+            if not blocks:
+                return
+            frame = estimate_frame(blocks, self._est_dtype)
         if len(frame) == 0:
             return
         if self.estimation_acc is not None:

@@ -6,6 +6,7 @@ agent by agent. ``_consecutive_views`` is checked on hand-built views."""
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 import pytest
 
 import acomms_sim
@@ -65,3 +66,41 @@ def test_consecutive_views() -> None:
     assert _consecutive_views([X[0:2], X[2:4]], [P[0:2], P[2:4]]) is None  # not all of it
     assert _consecutive_views([X[0:2], np.zeros((3, 12, 1))], [P[0:2], P[2:5]]) is None
     assert _consecutive_views([X[::2]], [P[::2]]) is None  # strided
+
+
+def test_a_memory_sink_gets_the_estimates_observer_by_observer(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    # the recorder splits the stacked block for a sink that does not take it
+    w = _world("closed_loop", duration=3.0)
+    w.run()
+    batched = w.fleet.estimate_blocks
+    monkeypatch.setattr(PaperAgent, "batch_estimates", classmethod(lambda cls, agents: None))
+    w2 = _world("closed_loop", duration=3.0)
+    w2.run()
+    single = w2.fleet.estimate_blocks
+    assert len(batched) == len(single) == 31 * 3  # 10 Hz from 0 to 3 s, three observers
+    for a, b in zip(batched, single, strict=True):
+        assert a[:3] == b[:3]  # t, observer, subjects
+        for x, y in zip(a[3:], b[3:], strict=True):
+            np.testing.assert_array_equal(x, y)
+
+
+def test_the_stacked_frame_is_the_frame_of_its_blocks() -> None:
+    from acomms_sim.agent.recorder import EstimateLayout
+    from acomms_sim.trace import tables
+
+    rng = np.random.default_rng(3)
+    names = ["auv1", "auv2", "auv3", "auv4"]
+    layout = EstimateLayout(tuple((o, tuple(s for s in names if s != o), 3 * j, 3 * j + 3)
+                                  for j, o in enumerate(names)))
+    assert layout.rows == 12 and layout.observers[:4] == ["auv1"] * 3 + ["auv2"]
+    entries = []
+    for k in range(5):
+        cov = np.abs(rng.normal(size=(12, 6)))
+        cov[:, :3] += 3.0
+        entries.append((0.1 * k, layout, rng.normal(size=(12, 3)), cov,
+                        rng.normal(size=(12, 3))))
+    blocks = [(e[0], *b) for e in entries for b in layout.split(*e[2:])]
+    dtype = tables._categories(names)
+    pd.testing.assert_frame_equal(tables.stacked_frame(entries, dtype),
+                                  tables.estimate_frame(blocks, dtype), check_exact=True)
