@@ -66,6 +66,7 @@ class Planner:
         self.yaw = np.full(n, np.nan)  # a fixed yaw (NaN: face ``face``)
         self._fixed_yaw = False  # whether any vehicle holds one
         self.t0 = np.zeros((n, 1))  # when each set-point was commanded
+        self._lead = np.zeros(n)  # how long each has moved (``update``'s)
         # compiled (imported here: numba takes a moment to import, which importing the
         # agent package should not pay)
         from acomms_sim.agent.control.compiled import moving_setpoints
@@ -92,7 +93,8 @@ class Planner:
         """The references at ``t`` (yaw ``psi`` (n,) of the vehicles now, for the body-axes
         feed-forward)."""
         # moving_setpoint's arithmetic compiled, bit for bit (tests/agent/test_compiled.py)
-        self._moving_setpoints(self.ref, self.slot, self.vel, self.face, t - self.t0[:, 0], psi)
+        lead = np.subtract(t, self.t0[:, 0], out=self._lead)  # (in place: no new array)
+        self._moving_setpoints(self.ref, self.slot, self.vel, self.face, lead, psi)
         if self._fixed_yaw:
             fixed = ~np.isnan(self.yaw)
             self.ref[fixed, 5] = self.yaw[fixed]
