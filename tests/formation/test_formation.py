@@ -132,7 +132,7 @@ def _paper_score_numpy(positions, target, radius, candidates=72, w=2.0):
 def test_paper_score_compiled_is_the_numpy_reading_bit_for_bit():
     rng = np.random.default_rng(3)
     for _ in range(300):
-        n = int(rng.integers(1, 13))
+        n = int(rng.integers(1, 26))  # up to 25 robots
         p, c = rng.normal(0, 15, (n, 3)), rng.normal(0, 3, 3)
         assert paper_score(p, c, 10.0).key == _paper_score_numpy(p, c, 10.0)
     # by hand: three robots at 0, 90 and 180 deg on the 10 m circle about the origin, 4

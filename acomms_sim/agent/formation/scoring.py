@@ -112,12 +112,14 @@ def _score(p: NDArray[np.float64], cx: float, cy: float, radius: float,
         for i in range(m):
             dx, dy = pts[i, 0] - p[k, 0], pts[i, 1] - p[k, 1]
             travel = math.sqrt(dx * dx + dy * dy)
-            clearance = math.inf if n > 1 else 0.0
+            # the nearest slot's squared distance, then one root: sqrt is monotonic (and
+            # correctly rounded), so this is the smallest of the roots, bit for bit
+            nearest = math.inf if n > 1 else 0.0
             for j in range(n):
                 if j != k:
                     ex, ey = pts[i, 0] - slot_pts[j, 0], pts[i, 1] - slot_pts[j, 1]
-                    clearance = min(clearance, math.sqrt(ex * ex + ey * ey))
-            score = travel - w * clearance
+                    nearest = min(nearest, ex * ex + ey * ey)
+            score = travel - w * math.sqrt(nearest)
             if score < best or i == 0 or (score != score and best == best):  # NaN: argmin's
                 best, best_i = score, i
         chosen[k] = best_i
