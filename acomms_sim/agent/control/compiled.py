@@ -673,6 +673,44 @@ thruster."""
 
 
 @_jit
+def _factors_soa(x: _F64, f: _F64, B: int) -> None:
+    """``_factors`` of ``B`` filters side by side: ``x`` (12, B) -> ``f`` (20, B)."""
+    for j in range(3):
+        for i in range(B):
+            f[j, i] = math.cos(x[3 + j, i])
+            f[3 + j, i] = math.sin(x[3 + j, i])
+    for i in range(B):
+        f[6, i] = 1.0 / f[1, i]
+    for j in range(6):
+        for i in range(B):
+            f[7 + j, i] = x[6 + j, i]
+            f[13 + j, i] = abs(x[6 + j, i])
+    for i in range(B):
+        f[19, i] = 1.0
+
+
+@_jit
+def _rhs_soa(f: _F64, b: _F64, term_weight: _F64, term_row: NDArray[np.int64],
+             gathers: NDArray[np.int64], out: _F64, B: int) -> None:
+    """``_rhs_from`` of ``B`` filters side by side: the polynomial right-hand side of the
+    factors ``f`` (20, B) plus the input rates ``b`` (6, B) into ``out`` (12, B)."""
+    for c in range(12):
+        for i in range(B):
+            out[c, i] = 0.0
+    for t in range(term_row.shape[0]):
+        g0, g1, g2, g3 = gathers[0, t], gathers[1, t], gathers[2, t], gathers[3, t]
+        row, wt = term_row[t], term_weight[t]
+        for i in range(B):
+            pr = f[g0, i] * f[g1, i]
+            pr *= f[g2, i]
+            pr *= f[g3, i]
+            out[row, i] += wt * pr
+    for c in range(6):
+        for i in range(B):
+            out[6 + c, i] += b[c, i]
+
+
+@_jit
 def _prepare_soa(lo: int, hi: int, X: _F64, ref: _F64, dt: float, bounds: _F64, split: _F64,
                  ff_map: _F64, drag: _F64, allocation: _F64, minv: _F64, ML: _F64,
                  term_weight: _F64, term_row: NDArray[np.int64], gathers: NDArray[np.int64],
@@ -693,7 +731,6 @@ def _prepare_soa(lo: int, hi: int, X: _F64, ref: _F64, dt: float, bounds: _F64, 
     B = hi - lo
     m = split.shape[1] // 2
     m2 = 2 * m
-    T = term_weight.shape[0]
     o = 0
     x = work[o:o + 12 * B].reshape((12, B))
     o += 12 * B
@@ -751,19 +788,7 @@ def _prepare_soa(lo: int, hi: int, X: _F64, ref: _F64, dt: float, bounds: _F64, 
             w = ff_map[a, j]
             for i in range(B):
                 ff[j, i] += acc[i] * w
-    # _factors
-    for j in range(3):
-        for i in range(B):
-            f[j, i] = math.cos(x[3 + j, i])
-            f[3 + j, i] = math.sin(x[3 + j, i])
-    for i in range(B):
-        f[6, i] = 1.0 / f[1, i]
-    for j in range(6):
-        for i in range(B):
-            f[7 + j, i] = x[6 + j, i]
-            f[13 + j, i] = abs(x[6 + j, i])
-    for i in range(B):
-        f[19, i] = 1.0
+    _factors_soa(x, f, B)
     for j in range(20):
         for i in range(B):
             fac[lo + i, j] = f[j, i]
@@ -893,20 +918,7 @@ def _prepare_soa(lo: int, hi: int, X: _F64, ref: _F64, dt: float, bounds: _F64, 
             for i in range(B):
                 db[lo + i, r, k] = dbw[k, i] * mk[k, i]
     # _rhs_from: the first slope
-    for c in range(12):
-        for i in range(B):
-            kk[c, i] = 0.0
-    for t in range(T):
-        g0, g1, g2, g3 = gathers[0, t], gathers[1, t], gathers[2, t], gathers[3, t]
-        row, wt = term_row[t], term_weight[t]
-        for i in range(B):
-            pr = f[g0, i] * f[g1, i]
-            pr *= f[g2, i]
-            pr *= f[g3, i]
-            kk[row, i] += wt * pr
-    for c in range(6):
-        for i in range(B):
-            kk[6 + c, i] += bb[c, i]
+    _rhs_soa(f, bb, term_weight, term_row, gathers, kk, B)
     for c in range(12):
         for i in range(B):
             k1[lo + i, c] = kk[c, i]
@@ -1277,37 +1289,13 @@ def _propagate_soa(rows: NDArray[np.int64], X: _F64, P: _F64, Q: _F64, substeps:
                     for i in range(B):
                         f[j, i] = fac[rows[i], j]
             else:
-                for j in range(3):
-                    for i in range(B):
-                        f[j, i] = math.cos(xv[3 + j, i])
-                        f[3 + j, i] = math.sin(xv[3 + j, i])
-                for i in range(B):
-                    f[6, i] = 1.0 / f[1, i]
-                for j in range(6):
-                    for i in range(B):
-                        f[7 + j, i] = xv[6 + j, i]
-                        f[13 + j, i] = abs(xv[6 + j, i])
-                for i in range(B):
-                    f[19, i] = 1.0
+                _factors_soa(xv, f, B)
             if step == 0 and s == 0:  # the slope at the start: _prepare's k1
                 for c in range(12):
                     for i in range(B):
                         kv[0, c, i] = k1[rows[i], c]
-            else:  # _rhs
-                for c in range(12):
-                    for i in range(B):
-                        kv[s, c, i] = 0.0
-                for t in range(T):
-                    g0, g1, g2, g3 = gathers[0, t], gathers[1, t], gathers[2, t], gathers[3, t]
-                    row, wt = term_row[t], term_weight[t]
-                    for i in range(B):
-                        pr = f[g0, i] * f[g1, i]
-                        pr *= f[g2, i]
-                        pr *= f[g3, i]
-                        kv[s, row, i] += wt * pr
-                for c in range(6):
-                    for i in range(B):
-                        kv[s, 6 + c, i] += bs[c, i]
+            else:
+                _rhs_soa(f, bs, term_weight, term_row, gathers, kv[s], B)
             # _rhs_jacobian
             for j in range(3):
                 for i in range(B):
