@@ -20,21 +20,10 @@ def _banks() -> list[EstimatorBank]:
     return out
 
 
-def _bound(banks: list[EstimatorBank]) -> tuple[np.ndarray, np.ndarray]:
-    X = np.concatenate([b.X for b in banks])
-    P = np.concatenate([b.P for b in banks])
-    start = 0
-    for b in banks:
-        m = len(b.subjects)
-        b.bind(X[start:start + m], P[start:start + m])
-        start += m
-    return X, P
-
-
 def test_the_same_bits_as_one_bank_at_a_time() -> None:
     together, alone = _banks(), _banks()
-    X, P = _bound(together)
-    _bound(alone)
+    X, P = EstimatorBank.bind_together(together)
+    EstimatorBank.bind_together(alone)
     # the banks at different steps: 0, 3, 3, 7 (runs: [a], [b, c], [d])
     for group in (together, alone):
         group[1].predict_to(0.15)
@@ -54,7 +43,7 @@ def test_the_same_bits_as_one_bank_at_a_time() -> None:
 
 def test_nothing_to_do_at_or_before_the_banks_time() -> None:
     banks = _banks()
-    X, P = _bound(banks)
+    X, P = EstimatorBank.bind_together(banks)
     for b in banks:
         b.predict_to(0.5)
     before = X.copy(), P.copy()

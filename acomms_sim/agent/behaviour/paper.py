@@ -332,16 +332,8 @@ class PaperEstimates:
         if (self._shared is None and banks
                 and len({(b.X.shape[1:], b.P.shape[1:]) for b in banks}) == 1):
             # banks of their own (constant velocity, a plug-in model): one pair of arrays
-            # for all from now on (``EstimatorBank.bind``; their predictions and updates
-            # work in place, on the views)
-            X = np.concatenate([b.X for b in banks])
-            P = np.concatenate([b.P for b in banks])
-            start = 0
-            for b in banks:
-                m = len(b.subjects)
-                b.bind(X[start:start + m], P[start:start + m])
-                start += m
-            self._shared = (X, P)
+            # for all from now on (their predictions and updates work in place, on the views)
+            self._shared = EstimatorBank.bind_together(banks)
 
     def __call__(self, t: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         if self._shared is not None:

@@ -183,6 +183,20 @@ class EstimatorBank:
         self._steps = target
 
     @staticmethod
+    def bind_together(banks: Sequence[EstimatorBank]
+                      ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """One pair of arrays ``(X, P)`` for all of ``banks`` (the same dimensions), each bank
+        bound (``bind``) to its consecutive rows, in order; returned."""
+        X = np.concatenate([b.X for b in banks])
+        P = np.concatenate([b.P for b in banks])
+        start = 0
+        for b in banks:
+            m = len(b.subjects)
+            b.bind(X[start:start + m], P[start:start + m])
+            start += m
+        return X, P
+
+    @staticmethod
     def predict_together(banks: Sequence[EstimatorBank], t: float, X: NDArray[np.float64],
                          P: NDArray[np.float64]) -> None:
         """``predict_to(t)`` of every bank in ``banks``, which are consecutive views of ``X``
