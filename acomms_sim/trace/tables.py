@@ -122,11 +122,16 @@ def _coded_frame(t: NDArray[np.float64], observers: NDArray[np.int64],
     return pd.DataFrame({
         "t": t,
         "observer": pd.Categorical.from_codes(observers, dtype=dtype),
-        "subject": pd.Categorical.from_codes(subjects, dtype=dtype),
-        "x": est[:, 0], "y": est[:, 1], "z": est[:, 2],
-        "var_x": cov[:, 0], "var_y": cov[:, 1], "var_z": cov[:, 2],
-        "cov_xy": cov[:, 3], "cov_xz": cov[:, 4], "cov_yz": cov[:, 5],
+        "subject": pd.Categorical.from_codes(subjects, dtype=dtype), **_values(est, cov),
         "err_m": np.linalg.norm(e, axis=1), "nees": _nees(e, cov)}, columns=ESTIMATE_COLUMNS)
+
+
+def _values(est: NDArray[np.float64], cov: NDArray[np.float64]) -> dict[str, Any]:
+    """The estimates table's value columns, ``x`` to ``cov_yz``, from the positions (k, 3) and
+    the covariances' upper triangles (k, 6)."""
+    return {"x": est[:, 0], "y": est[:, 1], "z": est[:, 2],
+            "var_x": cov[:, 0], "var_y": cov[:, 1], "var_z": cov[:, 2],
+            "cov_xy": cov[:, 3], "cov_xz": cov[:, 4], "cov_yz": cov[:, 5]}
 
 
 def _nees(e: NDArray[np.float64], cov: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -151,9 +156,7 @@ def _estimate_frame_of_strings(blocks: list[tuple[Any, ...]],
         "t": np.repeat([b[0] for b in blocks], m).astype(float),
         "observer": np.repeat([b[1] for b in blocks], m).astype(str),
         "subject": np.concatenate([b[2] for b in blocks]).astype(str) if blocks else [],
-        "x": est[:, 0], "y": est[:, 1], "z": est[:, 2],
-        "var_x": cov[:, 0], "var_y": cov[:, 1], "var_z": cov[:, 2],
-        "cov_xy": cov[:, 3], "cov_xz": cov[:, 4], "cov_yz": cov[:, 5]})
+        **_values(est, cov)})
     e = est - truth
     raw["err_m"] = np.linalg.norm(e, axis=1)
     raw["nees"] = _nees(e, cov)
