@@ -323,3 +323,31 @@ def test_the_navigation_errors_recursion_is_numpys_step_by_step():
     one = np.empty((2, 1, 1))
     C.gauss_markov(np.ones((1, 1)), np.array([1.0, -1.0]).reshape(2, 1, 1), 0.5, 2.0, one)
     assert one.ravel().tolist() == [2.5, -0.75]
+
+
+def test_a_kernels_entry_is_its_compiled_function_for_those_types():
+    # one filter, position 1 m moving at 2 m/s, predicted 0.5 s: x = 1 + 2 * 0.5 = 2 m; P = F P F'
+    # + Q with P = I, F = [[1, 0.5], [0, 1]]: [[1.25 + q, 0.5], [0.5, 1 + q]] by hand
+    F, Q = np.array([[1.0, 0.5], [0.0, 1.0]]), np.eye(2) * 0.01
+    X, Pm = np.array([[[1.0], [2.0]]]), np.eye(2)[None].copy()
+    fn = C.entry(C.linear_predict, (X, Pm, F, Q))
+    assert fn is C.linear_predict.overloads[tuple(C.linear_predict.typeof_pyval(a)
+                                                  for a in (X, Pm, F, Q))].entry_point
+    fn(X, Pm, F, Q)
+    np.testing.assert_array_equal(X[0, :, 0], [2.0, 2.0])
+    np.testing.assert_array_equal(Pm[0], [[1.26, 0.5], [0.5, 1.01]])
+    # the closed-loop prediction bound once (ClosedLoopPredictor's) is the dispatcher's bits
+    rng = np.random.default_rng(4)
+    x = _states(rng, 5, 20.0)
+    Xa, Pa = x[:, :, None].copy(), np.tile(np.eye(12) * 0.1, (5, 1, 1))
+    Xb, Pb = Xa.copy(), Pa.copy()
+    slot, vel = rng.normal(0.0, 10.0, (5, 3)), rng.normal(0.0, 0.5, (5, 3))
+    face, lead = rng.normal(0.0, 10.0, (5, 3)), rng.uniform(0.0, 1.0, 5)
+    Qc = np.eye(12) * 1e-3
+    kernel, args = C.closed_loop_call(Xa, Pa, Qc, slot, vel, face, lead, 0.05, LAW, STATE_BOUNDS)
+    assert kernel is not C.predict_closed_loop
+    kernel(*args)
+    C.predict_closed_loop(Xb, Pb, *args[2:])
+    np.testing.assert_array_equal(Xa, Xb)
+    np.testing.assert_array_equal(Pa, Pb)
+    assert not np.array_equal(Xa, x[:, :, None])  # (it moved them)

@@ -48,9 +48,9 @@ from acomms_sim.agent.dynamics.params import VehicleParams
 from acomms_sim.agent.dynamics.rigid_body import polynomial_form
 
 __all__ = ["LawConstants", "advance_plant", "closed_loop_call", "closed_loop_predict",
-           "gauss_markov", "delayed_update", "joseph_update", "kernel_args", "linear_predict",
-           "law_constants", "moving_setpoints", "patterns", "plant_step", "predict_closed_loop",
-           "warm_up"]
+           "delayed_update", "entry", "gauss_markov", "joseph_update", "kernel_args",
+           "law_constants", "linear_predict", "moving_setpoints", "patterns", "plant_step",
+           "predict_closed_loop", "warm_up"]
 
 _F64 = NDArray[np.float64]
 
@@ -1446,9 +1446,23 @@ def closed_loop_call(X: _F64, P: _F64, Q: _F64, slot: _F64, vel: _F64, face: _F6
                      rk4: bool = False) -> tuple[Any, tuple[Any, ...]]:
     """``predict_closed_loop`` and its arguments, bound once: ``kernel(*args)`` is
     ``closed_loop_predict`` of these arrays (``lead`` (M,)) as they are when it is called (a
-    caller that predicts the same arrays at every step saves the binding, ClosedLoopPredictor)."""
-    return predict_closed_loop, (X, P, Q, slot, vel, face, lead, float(dt), bool(rk4), bounds,
-                                 _FACTOR_STATE, *patterns(c, rk4), *_args(c))
+    caller that predicts the same arrays at every step saves the binding, ClosedLoopPredictor).
+    ``kernel`` is the compiled function for exactly these arguments' types (``entry``)."""
+    args = (X, P, Q, slot, vel, face, lead, float(dt), bool(rk4), bounds, _FACTOR_STATE,
+            *patterns(c, rk4), *_args(c))
+    return entry(predict_closed_loop, args), args
+
+
+def entry(kernel: Any, args: tuple[Any, ...]) -> Any:
+    """``kernel``'s compiled function for arguments of exactly the types of ``args`` (loaded
+    from numba's cache, or compiled, now), to be called without numba's dispatcher.
+
+    The dispatcher works out every argument's type at every call to pick the compiled
+    function (about 0.8 us of the closed-loop prediction's 25 arguments, docs/performance.md);
+    the function it would pick is the one returned here, so the results are the same bits.
+    The caller must pass arguments of these same types at every call (the same arrays, bound
+    once): the compiled function does not check them."""
+    return kernel.compile(tuple(kernel.typeof_pyval(a) for a in args))
 
 
 _I64 = NDArray[np.int64]
