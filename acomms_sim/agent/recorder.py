@@ -113,16 +113,38 @@ class MemorySink:
     ``World.run``): ``state_rows``, ``estimate_blocks`` and ``formation_log`` (see the module
     docstring). Memory grows with the run."""
 
+    takes_stacked = True
+    """A sample's stacked estimates are kept as they come and split into blocks when
+    ``estimate_blocks`` is read (``Recorder.emit`` splits them for a sink without this)."""
+
     def __init__(self) -> None:
         self._rows: list[tuple[Any, ...]] = []
         self._samples: list[Sample] = []  # not yet turned into rows (``state_rows`` does)
-        self.estimate_blocks: list[tuple[Any, ...]] = []
+        self._blocks: list[tuple[Any, ...]] = []
+        self._unsplit: list[Sample] = []  # not yet in ``_blocks`` (``estimate_blocks`` does)
         self.formation_log: list[tuple[float, bool]] = []
 
     def sample(self, s: Sample) -> None:
-        self._samples.append(s)  # its arrays are the sample's own (copies of the fleet's)
-        t = s.t
-        self.estimate_blocks += [(t, *block) for block in s.estimates]
+        # its arrays are the sample's own (copies of the fleet's)
+        self._samples.append(s)
+        self._unsplit.append(s)
+
+    @property
+    def estimate_blocks(self) -> list[tuple[Any, ...]]:
+        """Per sample, ``(t, observer, subjects, positions, cov6, truths)`` per observer that
+        reported estimates (``EstimateBlock``), in sample order then agent order.
+
+        Built when first read after new samples, as ``Recorder.emit`` would have split them
+        for a sink that does not take stacked estimates (the same blocks, in the same order)."""
+        if self._unsplit:
+            blocks = self._blocks
+            for smp in self._unsplit:
+                t = smp.t
+                blocks += [(t, *block) for block in smp.estimates]
+                if smp.stacked is not None:
+                    blocks += [(t, *block) for block in smp.stacked[0].split(*smp.stacked[1:])]
+            self._unsplit.clear()
+        return self._blocks
 
     @property
     def state_rows(self) -> list[tuple[Any, ...]]:

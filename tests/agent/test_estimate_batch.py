@@ -70,10 +70,14 @@ def test_consecutive_views() -> None:
 
 def test_a_memory_sink_gets_the_estimates_observer_by_observer(
         monkeypatch: pytest.MonkeyPatch) -> None:
-    # the recorder splits the stacked block for a sink that does not take it
+    # the memory sink takes the stacked block and splits it when read: the blocks one
+    # recorded agent by agent gives
     w = _world("closed_loop", duration=3.0)
     w.run()
+    sink = w.fleet.recorder.sink
+    assert sink.takes_stacked and len(sink._unsplit) == 31
     batched = w.fleet.estimate_blocks
+    assert not sink._unsplit and w.fleet.estimate_blocks is batched  # split once
     monkeypatch.setattr(PaperAgent, "batch_estimates", classmethod(lambda cls, agents: None))
     w2 = _world("closed_loop", duration=3.0)
     w2.run()
@@ -83,6 +87,32 @@ def test_a_memory_sink_gets_the_estimates_observer_by_observer(
         assert a[:3] == b[:3]  # t, observer, subjects
         for x, y in zip(a[3:], b[3:], strict=True):
             np.testing.assert_array_equal(x, y)
+
+
+def test_a_sink_that_does_not_take_stacked_gets_blocks() -> None:
+    # the recorder splits the stacked block for a sink that does not declare takes_stacked
+    class Blocks:
+        def __init__(self) -> None:
+            self.samples: list = []
+
+        def sample(self, s) -> None:  # type: ignore[no-untyped-def]
+            self.samples.append(s)
+
+        def formation(self, t: float, agreed: bool) -> None:
+            pass
+
+    w = _world("constant_velocity", duration=1.0)
+    w.fleet.recorder.sink = sink = Blocks()
+    w.run()
+    assert len(sink.samples) == 11  # 10 Hz from 0 to 1 s
+    for smp in sink.samples:
+        assert smp.stacked is None
+        assert [(b[0], b[1]) for b in smp.estimates] == [
+            ("auv1", ["auv2", "auv3"]), ("auv2", ["auv1", "auv3"]), ("auv3", ["auv1", "auv2"])]
+        # each observer's truths are its subjects' true positions
+        x = smp.x
+        np.testing.assert_array_equal(smp.estimates[0][4], x[[1, 2], :3])
+        np.testing.assert_array_equal(smp.estimates[2][4], x[[0, 1], :3])
 
 
 def test_the_stacked_frame_is_the_frame_of_its_blocks() -> None:
