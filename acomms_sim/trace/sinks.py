@@ -72,7 +72,7 @@ class JsonlSink:
         self._flush_every = flush_every_s
         self._last_flush = time.monotonic()
         self._names: dict[str, str] = {}
-        self._links: dict[tuple[str, str, float, float], tuple[str, str]] = {}
+        self._links: dict[tuple[str, str], tuple[str, str, float, float]] = {}
         self._fates: dict[tuple[str, str | None], str] = {}
         self._fate_of = _Fates()
         self._last_of: dict[str, tuple[tuple[str, ...], tuple[float, ...], tuple[float, ...],
@@ -152,17 +152,21 @@ class JsonlSink:
                   frames: int | None = None, frames_ok: int | None = None,
                   range_m: float | None = None) -> None:
         """``rx`` with the record's fields as arguments (``link.hooks``: no record is built)."""
-        # What one link repeats is formatted once: the names, and the distance and delay
-        # (the same on every reception between two static nodes); what the outcome repeats,
-        # once per cause. A moving link misses the cache, which is then cleared as it fills.
-        key = (src, dst, dist_m, delay_s)
-        link = self._links.get(key)
-        if link is None:
-            if len(self._links) >= 4096:
-                self._links.clear()
-            link = self._links[key] = (
-                f', "src": {self._n(src)}, "dst": {self._n(dst)}, "t_start": ',
-                f', "dist_m": {_f(dist_m)}, "delay_s": {_f(delay_s)}, ')
+        # What one link repeats is formatted once: the names, and its last distance and delay
+        # (the same on every reception between two static nodes; a moving link's are
+        # formatted again when they change, one entry a link); what the outcome repeats,
+        # once per cause.
+        link = self._links.get((src, dst))
+        if link is None or (link[2] is not dist_m and link[2] != dist_m) or (
+                link[3] is not delay_s and link[3] != delay_s):
+            head = (link[0] if link is not None else
+                    f', "src": {self._n(src)}, "dst": {self._n(dst)}, "t_start": ')
+            if (type(dist_m) is float and type(delay_s) is float
+                    and (dist_m + delay_s) - (dist_m + delay_s) == 0.0):  # finite: _f is repr
+                tail = f', "dist_m": {dist_m!r}, "delay_s": {delay_s!r}, '
+            else:
+                tail = f', "dist_m": {_f(dist_m)}, "delay_s": {_f(delay_s)}, '
+            link = self._links[(src, dst)] = (head, tail, dist_m, delay_s)
         fate = self._fates.get((outcome, cause))
         if fate is None:
             text = "null" if cause is None else f'"{cause}"'

@@ -41,6 +41,28 @@ def test_non_finite_values_are_written_as_null_and_read_back(tmp_path: Path) -> 
     assert len(df) == 3 and math.isnan(df["dist_m"][1]) and df["dist_m"][2] == 150.0
 
 
+def test_a_moving_links_distances_are_each_receptions_own(tmp_path: Path) -> None:
+    # the sink keeps one link's last distance and delay formatted: a reception at another
+    # distance, back at an earlier one, at a NaN or as a numpy float writes its own values
+    import numpy as np
+
+    p = tmp_path / "trace.jsonl"
+    dists = [150.0, 151.5, 150.0, 150.0, math.nan, 149.25, float(np.float64(3.5)), 3.5]
+    with JsonlSink(p, {"nodes": ["a", "b", "c"]}) as sink:
+        for k, d in enumerate(dists):
+            sink.rx_fields(0.1 * k, k, "a", "b", 0.1 * k - 0.05, d, d / 1500.0, "delivered",
+                           None, None)
+        sink.rx_fields(1.0, 9, "a", "c", 0.95, np.float64(2.0), np.float64(0.002), "lost",
+                       "collision", 3.0)
+    rows = [_strict(x) for x in p.read_text().splitlines()[1:]]
+    assert [r["dist_m"] for r in rows[:8]] == [150.0, 151.5, 150.0, 150.0, None, 149.25, 3.5,
+                                               3.5]
+    assert rows[1]["delay_s"] == 151.5 / 1500.0 and rows[4]["delay_s"] is None
+    assert [r["pkt"] for r in rows] == list(range(8)) + [9]
+    assert (rows[8]["dst"], rows[8]["dist_m"], rows[8]["delay_s"]) == ("c", 2.0, 0.002)
+    assert rows[8]["cause"] == "collision" and rows[8]["snr_db"] == 3.0
+
+
 def test_metrics_json_is_strict_json(tmp_path: Path) -> None:
     import acomms_sim
 
