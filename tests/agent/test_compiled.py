@@ -224,6 +224,16 @@ def test_each_filter_is_integrated_in_its_own_step_count():
     assert np.allclose(Xa[:, :, 0], x_next, rtol=0, atol=1e-12)
 
 
+def _prepared(m: int) -> tuple[np.ndarray, ...]:
+    """The prepared filters' arrays ``xc, mask, b, db, k1, steps, fac`` as
+    ``predict_closed_loop`` makes them (indexed [filter, ...], stored filter index last): so
+    the internal kernels called here are the ones the prediction calls, already compiled (and
+    the layouts they run on are the ones tested)."""
+    return (np.empty((12, m)).T, np.empty((12, m)).T, np.empty((6, m)).T,
+            np.empty((6, 12, m)).transpose((2, 0, 1)), np.empty((12, m)).T,
+            np.empty(m, dtype=np.int64), np.empty((20, m)).T)
+
+
 def test_one_filter_at_a_time_and_side_by_side_are_the_same_bits():
     # the propagation of 40 prepared filters: one block side by side, two blocks of 20, and
     # blocks of 8 (fewer than SOA_MIN: one filter at a time)
@@ -236,9 +246,7 @@ def test_one_filter_at_a_time_and_side_by_side_are_the_same_bits():
     C.moving_setpoints(ref, rng.normal(0, 5, (m, 3)), rng.normal(0, 0.5, (m, 3)),
                        rng.normal(0, 1, (m, 3)), rng.uniform(0, 1, m), X[:, 5, 0].copy())
     split, ff_map, drag, allocation, minv, tw, tr, ga, rate, limits = C.kernel_args(LAW)
-    xc, mask, k1 = np.empty((m, 12)), np.empty((m, 12)), np.empty((m, 12))
-    b, db = np.empty((m, 6)), np.empty((m, 6, 12))
-    steps, fac = np.empty(m, dtype=np.int64), np.empty((m, 20))
+    xc, mask, b, db, k1, steps, fac = _prepared(m)
     C._prepare(0, m, X, ref, 0.05, STATE_BOUNDS, split, ff_map, drag, allocation, minv,
                C._ml(minv, allocation), tw, tr, ga, rate, limits, xc, mask, b, db, k1, 1.0,
                steps, fac)
@@ -277,8 +285,7 @@ def test_the_preparation_side_by_side_is_one_filter_at_a_times_bits(spread):
     ML = C._ml(minv, allocation)
 
     def outputs():
-        return (np.empty((m, 12)), np.empty((m, 12)), np.empty((m, 6)), np.empty((m, 6, 12)),
-                np.empty((m, 12)), np.empty(m, dtype=np.int64), np.empty((m, 20)))
+        return _prepared(m)
 
     one = outputs()
     xc, mask, b, db, k1, steps, fac = one
