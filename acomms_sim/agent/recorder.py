@@ -72,6 +72,14 @@ class Sample:
     rows: NDArray[np.float64] | None = None
     stacked: tuple[Any, ...] | None = None
 
+    def blocks(self) -> list[EstimateBlock]:
+        """``estimates``, then ``stacked`` split observer by observer (``EstimateLayout.split``):
+        every observer's block, whichever way they came."""
+        if self.stacked is None:
+            return self.estimates
+        layout, positions, cov6, truths = self.stacked
+        return self.estimates + layout.split(positions, cov6, truths)
+
 
 @dataclass(frozen=True, eq=False)
 class EstimateLayout:
@@ -140,9 +148,7 @@ class MemorySink:
             blocks = self._blocks
             for smp in self._unsplit:
                 t = smp.t
-                blocks += [(t, *block) for block in smp.estimates]
-                if smp.stacked is not None:
-                    blocks += [(t, *block) for block in smp.stacked[0].split(*smp.stacked[1:])]
+                blocks += [(t, *block) for block in smp.blocks()]
             self._unsplit.clear()
         return self._blocks
 
@@ -226,8 +232,7 @@ class Recorder:
         if self._pending is not None:
             sample, self._pending = self._pending, None
             if sample.stacked is not None and not getattr(self.sink, "takes_stacked", False):
-                sample.estimates += sample.stacked[0].split(*sample.stacked[1:])
-                sample.stacked = None
+                sample.estimates, sample.stacked = sample.blocks(), None
             self.sink.sample(sample)
 
     def plans(self, t: float, views: Sequence[Any]) -> None:
