@@ -287,7 +287,7 @@ class Fleet:
         if batch is not None:
             positions, cov6 = batch(t)
             recorder.estimates_stacked(t, self._batch_layout, positions, cov6,
-                                       x[self._batch_rows, :3])
+                                       x[:, :3].take(self._batch_rows, 0))
             recorder.emit()
             return
         for b, a in zip(self.behaviours, self.ids, strict=True):

@@ -193,6 +193,10 @@ class Recorder:
         self.tolerance = agreement_tolerance_rad
         self.sink: RecordSink = sink if sink is not None else MemorySink()
         self._pending: Sample | None = None
+        # compiled (imported here: importing the agent package should not load numba)
+        from acomms_sim.agent.control.compiled import sample_rows
+
+        self._sample_rows = sample_rows
 
     def states(self, t: float, x: NDArray[np.float64], ref: NDArray[np.float64]) -> None:
         """Begin the sample at ``t``: the true states ``x`` (n, 12), the set-points ``ref``
@@ -203,12 +207,9 @@ class Recorder:
         yaw = math.atan2(vy, vx) if speed > 0 else 0.0
         n = len(x)
         rows = np.empty((n + 1, 16))
-        rows[:n, :12] = x
-        rows[:n, 12:15] = ref[:, :3]
-        rows[:n, 15] = ref[:, 5]
-        px, py, pz = tpos.tolist()
-        rows[n] = (px, py, pz, 0.0, 0.0, yaw, speed, 0.0, vz, 0.0, 0.0, 0.0,
-                   math.nan, math.nan, math.nan, math.nan)
+        # x and ref's x y z yaw side by side, then the target's row (see ``Sample``), in one
+        # compiled call (five numpy assignments took about 4 us of a sample's 30 at three agents)
+        self._sample_rows(x, ref, tpos, yaw, speed, vz, rows)
         self._pending = Sample(t, self.ids, rows[:n, :12], rows[:n, 12:], rows[n, :12],
                                rows=rows)
 

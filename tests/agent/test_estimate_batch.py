@@ -134,3 +134,28 @@ def test_the_stacked_frame_is_the_frame_of_its_blocks() -> None:
     dtype = tables._categories(names)
     pd.testing.assert_frame_equal(tables.stacked_frame(entries, dtype),
                                   tables.estimate_frame(blocks, dtype), check_exact=True)
+
+
+def test_a_samples_rows_by_hand() -> None:
+    # two vehicles and a target cruising at 0.5 m/s heading north (compass 0: +y) from
+    # (1, 2, -10): at t = 4 s it is at (1, 4, -10), its velocity (0, 0.5, 0), so the yaw of
+    # its velocity (from +x) is pi/2 and its speed 0.5. Each vehicle's row is its state, then
+    # its set-point's x y z and yaw (columns 0, 1, 2 and 5); the target's set-point is NaN
+    from acomms_sim.agent.recorder import Recorder
+    from acomms_sim.target import segments_path
+
+    target = segments_path((1.0, 2.0, -10.0), [(10.0, 0.5, 0.0, 0.0)])
+    r = Recorder(["a", "b"], target, 0.1)
+    x = np.arange(24, dtype=float).reshape(2, 12)
+    ref = 100 + np.arange(24, dtype=float).reshape(2, 12)
+    r.states(4.0, x, ref)
+    s = r._pending
+    assert s is not None and s.rows is not None
+    assert s.rows[0].tolist() == [*range(12), 100.0, 101.0, 102.0, 105.0]
+    assert s.rows[1].tolist() == [*range(12, 24), 112.0, 113.0, 114.0, 117.0]
+    np.testing.assert_allclose(s.rows[2, :12], [1, 4, -10, 0, 0, np.pi / 2, 0.5, 0, 0, 0, 0, 0],
+                               rtol=0, atol=1e-12)
+    assert np.isnan(s.rows[2, 12:]).all()
+    # the sample's arrays are views of its rows
+    assert np.shares_memory(s.x, s.rows) and np.shares_memory(s.target, s.rows)
+    np.testing.assert_array_equal(s.ref, s.rows[:2, 12:])

@@ -334,14 +334,23 @@ class PaperEstimates:
             # banks of their own (constant velocity, a plug-in model): one pair of arrays
             # for all from now on (their predictions and updates work in place, on the views)
             self._shared = EstimatorBank.bind_together(banks)
+        # closed-loop banks are stepped by their predictor, not to the time asked
+        self._predicts = any(b.motion_model != "closed_loop" for b in banks)
+        if self._shared is not None:
+            # the covariances' upper triangles as flat indices into each filter's matrix
+            d = self._shared[1].shape[1]
+            self._cov6_flat = _COV6_ROWS * d + _COV6_COLS
 
     def __call__(self, t: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         if self._shared is not None:
             X, P = self._shared
             # each bank predicted to t as ``estimates`` does it, neighbours at the same step
             # in one call
-            EstimatorBank.predict_together(self._filled, t, X, P)
-            return X[:, :3, 0].copy(), P[:, _COV6_ROWS, _COV6_COLS]
+            if self._predicts:
+                EstimatorBank.predict_together(self._filled, t, X, P)
+            # (``take`` of the flattened matrices: the same values as P[:, rows, cols], in
+            # half the time)
+            return X[:, :3, 0].copy(), P.reshape(len(P), -1).take(self._cov6_flat, 1)
         for bank in self.banks:
             bank.predict_to(t)
         return (np.concatenate([b.X[:, :3, 0] for b in self.banks]),

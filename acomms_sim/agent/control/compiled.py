@@ -15,6 +15,7 @@ kept on the gains) and the kernels, each one call for every agent or filter at o
   then ``P = F P F' + Q`` in place;
 - ``moving_setpoints``: the set-points moving with the target (``planner.moving_setpoint``);
 - ``gauss_markov``: a block of the navigation errors' recursion (``navigation.py``);
+- ``sample_rows``: one output period's rows of states.parquet (``recorder.py``);
 - ``joseph_update``, ``delayed_update``, ``linear_predict``: the estimators' measurement
   update and the constant-velocity prediction (``estimation/bank.py``).
 
@@ -50,7 +51,7 @@ from acomms_sim.agent.dynamics.rigid_body import polynomial_form
 __all__ = ["LawConstants", "advance_plant", "closed_loop_call", "closed_loop_predict",
            "delayed_update", "entry", "gauss_markov", "joseph_update", "kernel_args",
            "law_constants", "linear_predict", "moving_setpoints", "patterns", "plant_step",
-           "predict_closed_loop", "warm_up"]
+           "predict_closed_loop", "sample_rows", "warm_up"]
 
 _F64 = NDArray[np.float64]
 
@@ -547,6 +548,30 @@ def gauss_markov(e0: _F64, draws: _F64, a: float, b: float, out: _F64) -> None:
             for c in range(draws.shape[2]):
                 prev = e0[i, c] if k == 0 else out[k - 1, i, c]
                 out[k, i, c] = a * prev + b * draws[k, i, c]
+
+
+@_jit
+def sample_rows(x: _F64, ref: _F64, tpos: _F64, yaw: float, speed: float, vz: float,
+                out: _F64) -> None:
+    """One sample's rows of states.parquet into ``out`` (n + 1, 16) (``recorder.Recorder.states``,
+    one call instead of five numpy assignments): each vehicle's state ``x`` (n, 12) and its
+    set-point's x y z yaw (columns 0, 1, 2 and 5 of ``ref`` (n, 12)), then the target's state
+    row (position ``tpos``, ``yaw``, ``speed`` as u, ``vz`` as w, the rest 0) with a NaN
+    set-point. Copies only: the same bits as the assignments."""
+    n = x.shape[0]
+    for i in range(n):
+        for j in range(12):
+            out[i, j] = x[i, j]
+        out[i, 12] = ref[i, 0]
+        out[i, 13] = ref[i, 1]
+        out[i, 14] = ref[i, 2]
+        out[i, 15] = ref[i, 5]
+    for j in range(16):
+        out[n, j] = 0.0
+    out[n, 0], out[n, 1], out[n, 2] = tpos[0], tpos[1], tpos[2]
+    out[n, 5], out[n, 6], out[n, 8] = yaw, speed, vz
+    for j in range(12, 16):
+        out[n, j] = math.nan
 
 
 @_jit
@@ -1511,6 +1536,7 @@ def warm_up(c: LawConstants) -> None:
     moving_setpoints(x, np.zeros((2, 3)), np.zeros((2, 3)), np.ones((2, 3)), lead, x[:, 5])
     moving_setpoints(x, np.zeros((2, 3)), np.zeros((2, 3)), np.ones((2, 3)), lead, lead)
     gauss_markov(np.zeros((2, 3)), np.zeros((1, 2, 3)), 0.5, 0.5, np.empty((1, 2, 3)))
+    sample_rows(x, x, np.zeros(3), 0.0, 0.0, 0.0, np.empty((3, 16)))
     joseph_update(np.zeros((2, 1)), np.eye(2), np.zeros(1), np.ones((1, 2)), np.eye(1))
     linear_predict(np.zeros((2, 6, 1)), np.zeros((2, 6, 6)), np.eye(6), np.eye(6))
     for n in (6, 12):
