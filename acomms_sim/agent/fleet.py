@@ -330,7 +330,7 @@ class Fleet:
             if plans:
                 self.recorder.plans(t, plans)
                 plans.clear()  # (the contexts append to this list)
-            planner.update(t, plant.x[:, 5])
+            planner.update_at(t, plant.x)
             if record_at <= t + 1e-9:
                 self._record(t)
                 records += 1

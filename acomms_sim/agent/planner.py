@@ -69,9 +69,9 @@ class Planner:
         self._lead = np.zeros(n)  # how long each has moved (``update``'s)
         # compiled (imported here: numba takes a moment to import, which importing the
         # agent package should not pay)
-        from acomms_sim.agent.control.compiled import moving_setpoints
+        from acomms_sim.agent.control.compiled import moving_setpoints, planner_references
 
-        self._moving_setpoints = moving_setpoints
+        self._moving_setpoints, self._references = moving_setpoints, planner_references
 
     def command(self, i: int, position: NDArray[np.float64], velocity: NDArray[np.float64],
                 face: NDArray[np.float64] | None, yaw: float | None, t0: float) -> None:
@@ -96,8 +96,18 @@ class Planner:
         lead = np.subtract(t, self.t0[:, 0], out=self._lead)  # (in place: no new array)
         self._moving_setpoints(self.ref, self.slot, self.vel, self.face, lead, psi)
         if self._fixed_yaw:
-            fixed = ~np.isnan(self.yaw)
-            self.ref[fixed, 5] = self.yaw[fixed]
+            self._hold_yaws()
+
+    def update_at(self, t: float, x: NDArray[np.float64]) -> None:
+        """``update(t, x[:, 5])`` for the vehicles' states ``x`` (n, 12), in one compiled call
+        (the same arithmetic: the same bits; what the fleet calls every control period)."""
+        self._references(self.ref, self.slot, self.vel, self.face, t, self.t0, self._lead, x)
+        if self._fixed_yaw:
+            self._hold_yaws()
+
+    def _hold_yaws(self) -> None:
+        fixed = ~np.isnan(self.yaw)
+        self.ref[fixed, 5] = self.yaw[fixed]
 
     @property
     def ff_thrust(self) -> NDArray[np.float64]:

@@ -102,6 +102,32 @@ def test_moving_setpoints_is_the_fleets_formula_bit_for_bit():
     assert ref[0, 6:9].tolist() == [1.0, 0.0, 0.0]
 
 
+
+def test_the_planners_update_at_is_its_update_bit_for_bit():
+    # update_at(t, x) is update(t, x[:, 5]) in one call: the same bits, with a fixed yaw held
+    # too. By hand: vehicle 0 commanded at t0 = 2 s to a slot at (1, 2, 3) moving at (0, 1, 0),
+    # facing (1, 10, 3): at t = 5 s its set-point is at (1, 5, 3), the point faced at (1, 13,
+    # 3), so its yaw is pi/2; at yaw 0 the body velocity is (0, 1, 0)
+    from acomms_sim.agent.planner import Planner
+
+    rng = np.random.default_rng(3)
+    x = _states(rng, 3, 5.0)
+    x[0, 5] = 0.0
+    face0 = rng.normal(0, 5, (3, 3))
+    planners = [Planner(x, face0, P) for _ in range(2)]
+    for pl in planners:
+        pl.command(0, np.array([1.0, 2, 3]), np.array([0.0, 1, 0]), np.array([1.0, 10, 3]),
+                   None, 2.0)
+        pl.command(2, np.array([4.0, 4, 4]), np.zeros(3), None, 0.7, 1.0)  # a fixed yaw
+    planners[0].update(5.0, x[:, 5])
+    planners[1].update_at(5.0, x)
+    assert np.array_equal(planners[0].ref, planners[1].ref)
+    ref = planners[1].ref
+    assert ref[0, :3].tolist() == [1.0, 5.0, 3.0]
+    assert ref[0, 5] == pytest.approx(math.pi / 2)
+    assert ref[0, 6:9].tolist() == [0.0, 1.0, 0.0]
+    assert ref[2, 5] == 0.7 and ref[2, :3].tolist() == [4.0, 4.0, 4.0]
+
 @pytest.mark.parametrize("method", ["euler", "rk4"])
 @pytest.mark.parametrize("spread", [1.0, 30.0])
 def test_the_closed_form_jacobian_is_the_central_difference(method, spread):

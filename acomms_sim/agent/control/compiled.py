@@ -13,7 +13,8 @@ kept on the gains) and the kernels, each one call for every agent or filter at o
   polynomial right-hand side differentiated term by term, the LQR's error map, the
   prioritised-saturation factor and the thruster clip differentiated where they are smooth),
   then ``P = F P F' + Q`` in place;
-- ``moving_setpoints``: the set-points moving with the target (``planner.moving_setpoint``);
+- ``moving_setpoints``: the set-points moving with the target (``planner.moving_setpoint``),
+  and ``planner_references``, the planner's update that calls it;
 - ``gauss_markov``: a block of the navigation errors' recursion (``navigation.py``);
 - ``sample_rows``: one output period's rows of states.parquet (``recorder.py``);
 - ``joseph_update``, ``delayed_update``, ``linear_predict``: the estimators' measurement
@@ -51,7 +52,7 @@ from acomms_sim.agent.dynamics.rigid_body import polynomial_form
 __all__ = ["LawConstants", "advance_plant", "closed_loop_call", "closed_loop_predict",
            "delayed_update", "entry", "gauss_markov", "joseph_update", "kernel_args",
            "law_constants", "linear_predict", "moving_setpoints", "patterns", "plant_step",
-           "predict_closed_loop", "sample_rows", "warm_up"]
+           "planner_references", "predict_closed_loop", "sample_rows", "warm_up"]
 
 _F64 = NDArray[np.float64]
 
@@ -409,6 +410,17 @@ def moving_setpoints(ref: _F64, slot: _F64, vel: _F64, face: _F64, lead: _F64,
         ref[i, 6] = c * vel[i, 0] + s * vel[i, 1]
         ref[i, 7] = -s * vel[i, 0] + c * vel[i, 1]
         ref[i, 8] = vel[i, 2]
+
+
+@_jit
+def planner_references(ref: _F64, slot: _F64, vel: _F64, face: _F64, t: float, t0: _F64,
+                       lead: _F64, x: _F64) -> None:
+    """``moving_setpoints`` at ``t`` of set-points commanded at ``t0`` (n, 1), each ``lead``
+    (n,) written as ``t - t0``, with the yaw of the vehicles' states ``x`` (n, 12) (the
+    planner's update, ``planner.Planner.update_at``: one call instead of three)."""
+    for i in range(lead.shape[0]):
+        lead[i] = t - t0[i, 0]
+    moving_setpoints(ref, slot, vel, face, lead, x[:, 5])
 
 
 @_jit
@@ -1535,6 +1547,8 @@ def warm_up(c: LawConstants) -> None:
     lead = np.zeros(2)
     moving_setpoints(x, np.zeros((2, 3)), np.zeros((2, 3)), np.ones((2, 3)), lead, x[:, 5])
     moving_setpoints(x, np.zeros((2, 3)), np.zeros((2, 3)), np.ones((2, 3)), lead, lead)
+    planner_references(x, np.zeros((2, 3)), np.zeros((2, 3)), np.ones((2, 3)), 0.0,
+                       np.zeros((2, 1)), lead, x.copy())
     gauss_markov(np.zeros((2, 3)), np.zeros((1, 2, 3)), 0.5, 0.5, np.empty((1, 2, 3)))
     sample_rows(x, x, np.zeros(3), 0.0, 0.0, 0.0, np.empty((3, 16)))
     joseph_update(np.zeros((2, 1)), np.eye(2), np.zeros(1), np.ones((1, 2)), np.eye(1))
