@@ -208,7 +208,8 @@ class Recorder:
         n = len(x)
         rows = np.empty((n + 1, 16))
         # x and ref's x y z yaw side by side, then the target's row (see ``Sample``), in one
-        # compiled call (five numpy assignments took about 4 us of a sample's 30 at three agents)
+        # compiled call (five numpy assignments: this method 6.7-7.0 -> 4.6-5.1 us at three
+        # agents, docs/performance.md)
         self._sample_rows(x, ref, tpos, yaw, speed, vz, rows)
         self._pending = Sample(t, self.ids, rows[:n, :12], rows[:n, 12:], rows[n, :12],
                                rows=rows)
