@@ -102,7 +102,6 @@ def test_moving_setpoints_is_the_fleets_formula_bit_for_bit():
     assert ref[0, 6:9].tolist() == [1.0, 0.0, 0.0]
 
 
-
 def test_the_planners_update_at_is_its_update_bit_for_bit():
     # update_at(t, x) is update(t, x[:, 5]) in one call: the same bits, with a fixed yaw held
     # too. By hand: vehicle 0 commanded at t0 = 2 s to a slot at (1, 2, 3) moving at (0, 1, 0),
@@ -127,6 +126,7 @@ def test_the_planners_update_at_is_its_update_bit_for_bit():
     assert ref[0, 5] == pytest.approx(math.pi / 2)
     assert ref[0, 6:9].tolist() == [0.0, 1.0, 0.0]
     assert ref[2, 5] == 0.7 and ref[2, :3].tolist() == [4.0, 4.0, 4.0]
+
 
 @pytest.mark.parametrize("method", ["euler", "rk4"])
 @pytest.mark.parametrize("spread", [1.0, 30.0])
