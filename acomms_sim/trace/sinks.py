@@ -157,16 +157,11 @@ class JsonlSink:
         # formatted again when they change, one entry a link); what the outcome repeats,
         # once per cause.
         link = self._links.get((src, dst))
-        if link is None or (link[2] is not dist_m and link[2] != dist_m) or (
-                link[3] is not delay_s and link[3] != delay_s):
+        if link is None or link[2] != dist_m or link[3] != delay_s:
             head = (link[0] if link is not None else
                     f', "src": {self._n(src)}, "dst": {self._n(dst)}, "t_start": ')
-            if (type(dist_m) is float and type(delay_s) is float
-                    and (dist_m + delay_s) - (dist_m + delay_s) == 0.0):  # finite: _f is repr
-                tail = f', "dist_m": {dist_m!r}, "delay_s": {delay_s!r}, '
-            else:
-                tail = f', "dist_m": {_f(dist_m)}, "delay_s": {_f(delay_s)}, '
-            link = self._links[(src, dst)] = (head, tail, dist_m, delay_s)
+            link = self._links[(src, dst)] = (
+                head, f', "dist_m": {_f(dist_m)}, "delay_s": {_f(delay_s)}, ', dist_m, delay_s)
         fate = self._fates.get((outcome, cause))
         if fate is None:
             text = "null" if cause is None else f'"{cause}"'
