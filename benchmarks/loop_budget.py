@@ -3,15 +3,15 @@
 Run: ``python benchmarks/loop_budget.py [SCENARIO] [--set KEY=VALUE ...]`` (default
 paper-fig6 as bundled, 400 s; e.g. ``--set estimation.motion_model=constant_velocity``).
 
-Builds the world as ``acomms-sim run`` does (the states and estimates streamed through the
-CLI's ``TableSink``, here kept in memory; trace.jsonl written to a temporary folder), wraps the
-loop's pieces in ``time.perf_counter`` and prints, for each piece, its total, its share per
-control period and per call (each without the other pieces it calls: the EKF updates are not
-in the receptions that deliver them), and what is left (SimPy, the fleet's clock, the link layer's
-other processes, and the wrapping itself, about 0.3 us a call). A microbenchmark times a piece
-on its own, with its data in cache; inside a run the same piece costs more (two to three times
-for a record at three agents, docs/performance.md, "the loop, sixth pass"), and this is what
-shows it. The total runs slower than unwrapped (``bench_loop.py``) by the wrapping.
+Runs the scenario as ``acomms-sim run --no-plots`` does (``acomms_sim.run`` into a temporary
+folder: trace.jsonl, states.parquet and estimates.parquet written), wraps the loop's pieces in
+``time.perf_counter`` and prints, for each piece, its total, its share per control period and
+per call (each without the other pieces it calls: the EKF updates are not in the receptions
+that deliver them), and what is left (SimPy, the fleet's clock, the link layer's other
+processes, and the wrapping itself, about 0.3 us a call). A microbenchmark times a piece on its
+own, with its data in cache; inside a run the same piece costs more (two to three times for a
+record at three agents, docs/performance.md, "the loop, sixth pass"), and this is what shows
+it. The total runs slower than unwrapped (``bench_loop.py``) by the wrapping.
 """
 
 from __future__ import annotations
@@ -29,9 +29,6 @@ import acomms_sim
 from acomms_sim.agent import fleet, navigation, planner, plant, recorder
 from acomms_sim.agent.behaviour import paper
 from acomms_sim.link import channel
-from acomms_sim.runner import table_recorder, trace_header
-from acomms_sim.scenario.build import build_world
-from acomms_sim.trace.sinks import JsonlSink
 
 PIECES: list[tuple[Any, str, str]] = [
     (paper.ClosedLoopPredictor, "predict", "closed-loop prediction"),
@@ -81,16 +78,9 @@ def main() -> None:
         wrap(cls, name, label, total, calls, inner)
     warnings.simplefilter("ignore")
     s = acomms_sim.load_scenario(args.scenario, args.sets)
-    world = build_world(s)
-    table_recorder(world, s, None)
     with tempfile.TemporaryDirectory() as d:
-        sink = JsonlSink(Path(d) / "trace.jsonl", trace_header(s))
-        world.hooks.subscribe(sink)
-        world.tickers.append(sink.tick)
-        t0 = time.perf_counter()
-        world.run()
-        wall = time.perf_counter() - t0
-        sink.close()
+        res = acomms_sim.run(s, Path(d) / "run")
+    wall = res.metrics["runtime"]["wall_s"]  # World.run's, as metrics.json times it
     periods = round(s.duration * s.control.rate_hz) + 1
     print(f"{args.scenario} {' '.join(args.sets)}: {s.duration:.0f} s simulated in {wall:.3f} s "
           f"({s.duration / wall:.0f}x, wrapped), {periods} control periods, "
