@@ -129,6 +129,58 @@ def _paper_score_numpy(positions, target, radius, candidates=72, w=2.0):
     return tuple(chosen)
 
 
+def _paper_score_running_min(positions, target, radius, candidates=72, w=2.0):
+    """The compiled loop as it was before its minima were split before / after the robot:
+    for each robot, each candidate's nearest other slot as a running ``min`` over j in agent
+    order, in plain Python (the reference for NaN positions, where numpy's ``min`` differs)."""
+    p = np.asarray(positions, dtype=float)
+    cx, cy = float(target[0]), float(target[1])
+    angles = 2.0 * np.pi * np.arange(candidates) / candidates
+    pts = [(cx + radius * math.cos(a), cy + radius * math.sin(a)) for a in angles]
+    slots = []
+    for k in range(len(p)):
+        a = math.atan2(p[k, 1] - cy, p[k, 0] - cx)
+        slots.append((cx + radius * math.cos(a), cy + radius * math.sin(a)))
+    chosen = []
+    for k in range(len(p)):
+        best, best_i = math.inf, 0
+        for i, (x, y) in enumerate(pts):
+            travel = math.sqrt((x - p[k, 0]) ** 2 + (y - p[k, 1]) ** 2)
+            nearest = math.inf if len(p) > 1 else 0.0
+            for j, (sx, sy) in enumerate(slots):
+                if j != k:
+                    nearest = min(nearest, (x - sx) ** 2 + (y - sy) ** 2)
+            score = travel - w * math.sqrt(nearest)
+            if score < best or i == 0 or (score != score and best == best):
+                best, best_i = score, i
+        chosen.append(best_i)
+        slots[k] = pts[best_i]
+    return tuple(chosen)
+
+
+def test_paper_score_nearest_slot_is_the_running_minimum_with_nan_and_ties():
+    # a NaN estimate (a diverged filter) never becomes the nearest slot, in either form; robots
+    # on top of each other tie, the lowest candidate wins
+    rng = np.random.default_rng(11)
+    cases = [np.array([[0.0, 20.0], [np.nan, 1.0], [20.0, 0.0]]),
+             np.array([[np.nan, np.nan]] * 3),
+             np.array([[5.0, 5.0]] * 4), np.array([[0.0, 20.0], [0.0, 20.0]])]
+    for _ in range(100):
+        n = int(rng.integers(2, 14))
+        p = rng.normal(0, 15, (n, 2))
+        p[rng.random(n) < 0.2] = np.nan
+        cases.append(p)
+    for p in cases:
+        for m in (4, 72):
+            assert (paper_score(p, [0.0, 0.0], 10.0, candidates=m).key
+                    == _paper_score_running_min(p, [0.0, 0.0], 10.0, candidates=m))
+    # by hand: with robot 1 NaN (its slot too), robot 0 (at 90 deg, 20 m out) weighs 4
+    # candidates against robot 2's slot at 0 deg only: 0 deg: travel sqrt(500) = 22.4,
+    # clearance 0 -> 22.4; 90 deg: 10 - 2 sqrt(200) = -18.3; 180 deg: 22.4 - 2 * 20 = -17.6;
+    # 270 deg: 30 - 2 sqrt(200) = 1.7. The lowest is 90 deg (index 1)
+    assert paper_score(cases[0], [0.0, 0.0], 10.0, candidates=4).key[0] == 1
+
+
 def test_paper_score_compiled_is_the_numpy_reading_bit_for_bit():
     rng = np.random.default_rng(3)
     for _ in range(300):

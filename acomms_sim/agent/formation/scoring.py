@@ -98,33 +98,57 @@ def _score(p: NDArray[np.float64], cx: float, cy: float, radius: float,
     are without AVX-512), so the choices are the same bit for bit. ``p`` (n, 2 or more): the
     robots' positions (x and y are read); ``chosen`` (n,) receives the candidate indices."""
     n, m = p.shape[0], unit.shape[0]
-    pts = np.empty((m, 2))
+    # the candidates' coordinates, and each robot's circle point
+    qx, qy = np.empty(m), np.empty(m)
     for i in range(m):
-        pts[i, 0] = cx + radius * unit[i, 0]
-        pts[i, 1] = cy + radius * unit[i, 1]
+        qx[i] = cx + radius * unit[i, 0]
+        qy[i] = cy + radius * unit[i, 1]
     slot_pts = np.empty((n, 2))
     for k in range(n):
         a = math.atan2(p[k, 1] - cy, p[k, 0] - cx)
         slot_pts[k, 0] = cx + radius * math.cos(a)
         slot_pts[k, 1] = cy + radius * math.sin(a)
+    # The nearest other slot of a candidate, min_{j != k} |c - s_j|^2: the rows j > k are
+    # still the robots' circle points from the start, the rows j < k the slots chosen, fixed
+    # from their round on. So it is the smaller of ``after[k]`` (the minimum over j > k, made
+    # once, from the last robot back) and ``before`` (over j < k, one row more each round):
+    # O(n m) in all instead of O(n^2 m). The same value as the running minimum over j in
+    # order, bit for bit: each minimum is a select ``v if v < a else a`` from +inf (Python's
+    # and numba's ``min(a, v)``), which never takes a NaN, so each is the least of the
+    # non-NaN squares, whatever their order (they are never -0.0: a sum of squares).
+    after = np.empty((n, m))
+    for i in range(m):
+        after[n - 1, i] = math.inf
+    for k in range(n - 2, -1, -1):
+        sx, sy = slot_pts[k + 1, 0], slot_pts[k + 1, 1]
+        for i in range(m):
+            ex, ey = qx[i] - sx, qy[i] - sy
+            v, a = ex * ex + ey * ey, after[k + 1, i]
+            after[k, i] = v if v < a else a
+    before, nearest, score = np.empty(m), np.empty(m), np.empty(m)
+    for i in range(m):
+        before[i] = math.inf
     for k in range(n):
+        # the nearest slot's squared distance, then one root: sqrt is monotonic (and
+        # correctly rounded), so this is the smallest of the roots, bit for bit
+        for i in range(m):
+            a, b = after[k, i], before[i]
+            nearest[i] = (a if a < b else b) if n > 1 else 0.0
+        px, py = p[k, 0], p[k, 1]
+        for i in range(m):
+            dx, dy = qx[i] - px, qy[i] - py
+            score[i] = math.sqrt(dx * dx + dy * dy) - w * math.sqrt(nearest[i])
         best, best_i = math.inf, 0
         for i in range(m):
-            dx, dy = pts[i, 0] - p[k, 0], pts[i, 1] - p[k, 1]
-            travel = math.sqrt(dx * dx + dy * dy)
-            # the nearest slot's squared distance, then one root: sqrt is monotonic (and
-            # correctly rounded), so this is the smallest of the roots, bit for bit
-            nearest = math.inf if n > 1 else 0.0
-            for j in range(n):
-                if j != k:
-                    ex, ey = pts[i, 0] - slot_pts[j, 0], pts[i, 1] - slot_pts[j, 1]
-                    nearest = min(nearest, ex * ex + ey * ey)
-            score = travel - w * math.sqrt(nearest)
-            if score < best or i == 0 or (score != score and best == best):  # NaN: argmin's
-                best, best_i = score, i
+            sc = score[i]
+            if sc < best or i == 0 or (sc != sc and best == best):  # NaN: argmin's
+                best, best_i = sc, i
         chosen[k] = best_i
-        slot_pts[k, 0] = pts[best_i, 0]
-        slot_pts[k, 1] = pts[best_i, 1]
+        sx, sy = qx[best_i], qy[best_i]
+        for i in range(m):
+            ex, ey = qx[i] - sx, qy[i] - sy
+            v, b = ex * ex + ey * ey, before[i]
+            before[i] = v if v < b else b
 
 
 def warm_up() -> None:
