@@ -200,7 +200,7 @@ class Fleet:
     # -- what the link layer asks ----------------------------------------------------------
     def position_of(self, agent: str) -> tuple[float, float, float]:
         """True position now (the channel's geometry)."""
-        return self.plant.position(self.index[agent])
+        return self.plant.positions()[self.index[agent]]
 
     def speed_of(self, agent: str) -> float:
         """True speed through the water now (m/s: the norm of the body velocity u, v, w)."""

@@ -51,6 +51,8 @@ class Plant:
         """Vehicles whose thrust a behaviour commands directly (the autopilot is bypassed)."""
         self.direct_thrust = np.zeros((n, params.allocation.shape[1]))
         self._any_direct = False
+        self._positions: list[tuple[float, float, float]] = []
+        self._positions_of: NDArray[np.float64] | None = None  # the x they are of
         self._kernel: tuple[Any, tuple[Any, ...], NDArray[np.float64],
                             NDArray[np.float64]] | None = None
         if params.deadband_compensation and (gains.params is params or gains.params == params):
@@ -69,6 +71,16 @@ class Plant:
         """Vehicle ``i``'s true position (m)."""
         p = self.x[i]
         return (float(p[0]), float(p[1]), float(p[2]))
+
+    def positions(self) -> list[tuple[float, float, float]]:
+        """Every vehicle's true position (m), ``position(i)`` for each ``i``: made once for
+        the states of this step (``step`` makes ``x`` a new array; a change to ``x`` in place
+        is not seen until then). A transmission asks for every receiver's position at once."""
+        x = self.x
+        if self._positions_of is not x:
+            self._positions = [(a, b, c) for a, b, c in x[:, :3].tolist()]
+            self._positions_of = x
+        return self._positions
 
     def speed(self, i: int) -> float:
         """Vehicle ``i``'s true speed through the water (m/s: the norm of u, v, w)."""

@@ -610,12 +610,24 @@ class Channel:
                      | self.range_receivers.keys())
         seq = self._seq
         fanout = self._fanout.get(src) or self._fanout_of(src)
+        prop = self.propagation
+        # a straight line at one speed, no levels needed: _measure's numbers written out here
+        # (a moving link is measured at every transmission: the call was a fifth of it)
+        speed = (typing.cast(ConstantSpeedPropagation, prop).sound_speed
+                 if type(prop) in (ConstantSpeedPropagation, ThorpPropagation)
+                 and not self._levels else None)
+        dist_of = math.dist
         for dst, loss, link, active in fanout:
             if link is None:
                 if p_src is None:
                     p_src = position_of(src)
-                link = self._measure(p_src, position_of(dst))
-            dist, delay, level = link
+                if speed is not None:
+                    dist = dist_of(p_src, position_of(dst))
+                    delay, level = dist / speed, 0.0
+                else:
+                    dist, delay, level = self._measure(p_src, position_of(dst))
+            else:
+                dist, delay, level = link
             t_start = t0 + delay
             t_end = t_start + airtime
             rec = Reception(packet, src, dst, t_start, t_end, dist, delay, level)

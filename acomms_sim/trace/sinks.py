@@ -156,12 +156,19 @@ class JsonlSink:
         # (the same on every reception between two static nodes; a moving link's are
         # formatted again when they change, one entry a link); what the outcome repeats,
         # once per cause.
-        link = self._links.get((src, dst))
+        key = (src, dst)
+        link = self._links.get(key)
         if link is None or link[2] != dist_m or link[3] != delay_s:
             head = (link[0] if link is not None else
                     f', "src": {self._n(src)}, "dst": {self._n(dst)}, "t_start": ')
-            link = self._links[(src, dst)] = (
-                head, f', "dist_m": {_f(dist_m)}, "delay_s": {_f(delay_s)}, ', dist_m, delay_s)
+            if (type(dist_m) is float and type(delay_s) is float
+                    and (dist_m + delay_s) - (dist_m + delay_s) == 0.0):
+                # both finite Python floats (a moving link's, every time): repr is what _f
+                # writes, without its two calls
+                mid = f', "dist_m": {dist_m!r}, "delay_s": {delay_s!r}, '
+            else:
+                mid = f', "dist_m": {_f(dist_m)}, "delay_s": {_f(delay_s)}, '
+            link = self._links[key] = (head, mid, dist_m, delay_s)
         fate = self._fates.get((outcome, cause))
         if fate is None:
             text = "null" if cause is None else f'"{cause}"'
@@ -172,10 +179,12 @@ class JsonlSink:
             t, t_start = _Raw(_f(t)), _Raw(_f(t_start))  # type: ignore[assignment]
         # t and t_start are Python floats from the channel: repr is exact JSON (never NaN).
         buf = self._buf
-        line = f'{{"t": {t!r}, "ev": "rx", "pkt": {pkt}{link[0]}{t_start!r}{link[1]}{fate}{snr}'
         if frames is None and range_m is None:
-            buf.append(line + '}\n')
+            buf.append(f'{{"t": {t!r}, "ev": "rx", "pkt": {pkt}{link[0]}{t_start!r}{link[1]}'
+                       f'{fate}{snr}}}\n')
         else:
+            line = (f'{{"t": {t!r}, "ev": "rx", "pkt": {pkt}{link[0]}{t_start!r}{link[1]}'
+                    f'{fate}{snr}')
             buf.append(line + ('' if frames is None else
                                f', "frames": {frames}, "frames_ok": {frames_ok}')
                        + ('}\n' if range_m is None else f', "range_m": {_f(range_m)}}}\n'))
