@@ -83,6 +83,18 @@ def test_scenario_reference_mentions_every_key():
     assert missing == []
 
 
+def test_paper_figures_script_refuses_no_jobs(tmp_path):
+    import subprocess
+    import sys
+
+    proc = subprocess.run([sys.executable, str(ROOT / "docs" / "make_paper_figures.py"),
+                           "--out", str(tmp_path), "--jobs", "0"],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2
+    assert "--jobs must be at least 1, got 0" in proc.stderr
+    assert list(tmp_path.iterdir()) == []  # nothing made
+
+
 def test_paper_figures_script_runs(tmp_path):
     """docs/figures/paper/ is made by one script from the bundled scenarios: run it on every
     paper scenario, shortened to 20 s, and check it makes every figure the docs show and
@@ -94,8 +106,9 @@ def test_paper_figures_script_runs(tmp_path):
     import matplotlib.image
 
     out = tmp_path / "figs"
+    # two at a time (each in its own process): the same figures and rows, in order
     proc = subprocess.run([sys.executable, str(ROOT / "docs" / "make_paper_figures.py"),
-                           "--out", str(out), "--duration", "20"],
+                           "--out", str(out), "--duration", "20", "--jobs", "2"],
                           capture_output=True, text=True, check=True, timeout=600)
     rows = [line for line in proc.stdout.splitlines() if line.startswith("| paper-fig")]
     from acomms_sim.scenario.load import bundled_scenarios
@@ -103,6 +116,8 @@ def test_paper_figures_script_runs(tmp_path):
     names = [r.split(" | ")[0][2:] for r in rows]
     assert set(names) == {n for n in bundled_scenarios() if n.startswith("paper-fig")}
     assert names[:2] == ["paper-fig3", "paper-fig4"] and names[-1].startswith("paper-fig9")
+    # each figure number's scenario, then its variants: the order of the names, kept by --jobs
+    assert names == sorted(names, key=lambda n: (int(n[9:].split("-")[0]), n))
     shown = set(re.findall(r"figures/paper/([\w.-]+\.png)",
                            (ROOT / "docs" / "paper-figures.md").read_text()))
     made = {p.name for p in out.iterdir()}
