@@ -933,18 +933,34 @@ class Channel:
                     cause = "half_duplex"
                 elif rec.collided:
                     cause = "collision"
-            record = RxRecord(now, rec.packet.id, rec.src, rec.dst, rec.t_start, rec.dist,
-                              rec.delay, "lost" if cause else "delivered", cause, rec.snr_db)
+            self.receptions_resolved += 1
+            outcome = "lost" if cause else "delivered"
+            hooks = self._rx_hooks
+            # a record only for what takes one: the record hooks, and a delivery's receivers
+            # (a lost reception goes to the field hooks alone, as in ``_run_agenda``)
+            record = None
+            if hooks or cause is None:
+                record = RxRecord(now, rec.packet.id, rec.src, rec.dst, rec.t_start, rec.dist,
+                                  rec.delay, outcome, cause, rec.snr_db)
+                for hook in hooks:
+                    hook(record)
+            for hook in self._rx_fields:
+                hook(now, rec.packet.id, rec.src, rec.dst, rec.t_start, rec.dist, rec.delay,
+                     outcome, cause, rec.snr_db)
+            if rec.overlaps:
+                rec.overlaps = []  # break reference cycles between overlapping receptions
+            if record is None:
+                return
         else:
             record, t_range, two_way = self._record(rec, now)
             cause = record.cause
-        self.receptions_resolved += 1
-        for hook in self._rx_hooks:
-            hook(record)
-        if self._rx_fields:
-            emit_fields(self._rx_fields, record)
-        if rec.overlaps:
-            rec.overlaps = []  # break reference cycles between overlapping receptions
+            self.receptions_resolved += 1
+            for hook in self._rx_hooks:
+                hook(record)
+            if self._rx_fields:
+                emit_fields(self._rx_fields, record)
+            if rec.overlaps:
+                rec.overlaps = []  # break reference cycles between overlapping receptions
         if cause is None:
             tap = self.taps.get(rec.dst)
             if tap is not None:
