@@ -179,12 +179,10 @@ class JsonlSink:
             t, t_start = _Raw(_f(t)), _Raw(_f(t_start))  # type: ignore[assignment]
         # t and t_start are Python floats from the channel: repr is exact JSON (never NaN).
         buf = self._buf
+        line = f'{{"t": {t!r}, "ev": "rx", "pkt": {pkt}{link[0]}{t_start!r}{link[1]}{fate}{snr}'
         if frames is None and range_m is None:
-            buf.append(f'{{"t": {t!r}, "ev": "rx", "pkt": {pkt}{link[0]}{t_start!r}{link[1]}'
-                       f'{fate}{snr}}}\n')
+            buf.append(line + '}\n')
         else:
-            line = (f'{{"t": {t!r}, "ev": "rx", "pkt": {pkt}{link[0]}{t_start!r}{link[1]}'
-                    f'{fate}{snr}')
             buf.append(line + ('' if frames is None else
                                f', "frames": {frames}, "frames_ok": {frames_ok}')
                        + ('}\n' if range_m is None else f', "range_m": {_f(range_m)}}}\n'))
