@@ -45,7 +45,6 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 import simpy
-from simpy.events import NORMAL
 
 from acomms_sim.link.clocks import Clock, owtt_range_m
 from acomms_sim.link.hooks import TraceHooks, emit_fields
@@ -83,22 +82,6 @@ _UNHEARD = PHYSICAL_CAUSES | {"rx_dropout", "link_down"}
 _PURE_ENCODINGS = (CompactEncoding, Float64Encoding)
 """The built-in encodings: pure functions of the bytes, so a payload is decoded once for all
 the receptions of its packet (``Channel._decode``)."""
-
-
-class _LastBit:
-    """A reception's last-bit event at a listening node, put on the environment's queue as
-    ``Environment.schedule`` puts a ``Timeout`` (the same entry: time, ``NORMAL``, the next
-    event id, so the same order among equal times), without the ``Timeout``'s construction:
-    what ``Environment.step`` reads of an event (``callbacks``, ``_ok``) and what
-    ``Channel._on_last_bit`` reads (``value``, the reception). About a microsecond less a
-    reception (docs/performance.md, "the loop, seventh pass")."""
-
-    __slots__ = ("callbacks", "value")
-    _ok = True
-
-    def __init__(self, value: Reception, callbacks: list[Callable[[typing.Any], None]]) -> None:
-        self.value = value
-        self.callbacks = callbacks
 
 
 class Reception:
@@ -301,10 +284,6 @@ class Channel:
         if collisions not in COLLISION_MODES:
             raise ValueError(f"collisions must be one of {COLLISION_MODES}, got {collisions!r}")
         self.env = env
-        # the environment's queue, when its ``schedule`` is SimPy's own (a subclass that
-        # schedules otherwise gets SimPy's events): the last-bit events go on it directly
-        self._queue: list[typing.Any] | None = (
-            env._queue if type(env).schedule is simpy.Environment.schedule else None)
         self.nodes = list(nodes)
         self.position_of = position_of
         self.losses = losses
@@ -622,8 +601,7 @@ class Channel:
         # a reception that ended before now overlaps nothing from now on, and no pending
         # first bit is earlier than now: it can leave its receiver's list
         horizon = t0
-        env = self.env
-        timeout, queue, eid, now = env.timeout, self._queue, env._eid, env._now
+        timeout = self.env.timeout
         on_last_bit = self._on_last_bit
         # a node listens if something is called at its receptions' last bits (an agent, a tap,
         # a message endpoint, a range receiver; two-way ranging answers pings then, at any node)
@@ -694,11 +672,7 @@ class Channel:
             seq += 1
             if dst in listening:
                 rec.seq = seq
-                if queue is not None:  # what timeout(t_end - t0, rec) would put there
-                    heappush(queue, (now + (t_end - t0), NORMAL, next(eid),
-                                     _LastBit(rec, [on_last_bit])))
-                else:
-                    timeout(t_end - t0, rec).callbacks.append(on_last_bit)
+                timeout(t_end - t0, rec).callbacks.append(on_last_bit)
             else:
                 # the time SimPy would give its event: now + (t_end - now)
                 heappush(agenda, (t0 + (t_end - t0), seq, rec, False))
@@ -864,8 +838,7 @@ class Channel:
         created in fanout order (SimPy orders events of equal times by creation)."""
         lay, ts, t0 = burst.lay, burst.ts, burst.t0
         bits, fpos = lay.bits, lay.fpos
-        env = self.env
-        timeout, queue, eid, now = env.timeout, self._queue, env._eid, env._now
+        timeout = self.env.timeout
         on_last_bit = self._on_last_bit
         for f in range(len(ts)):
             p = fpos[f]
@@ -880,11 +853,7 @@ class Channel:
                     rec.present = cause is None or cause not in _UNHEARD
                 rec.seq = burst.seq0 + f + 1
                 rec.burst, rec.bit = burst, bit
-                if queue is not None:  # (as in ``transmit``)
-                    heappush(queue, (now + (t_end - t0), NORMAL, next(eid),
-                                     _LastBit(rec, [on_last_bit])))
-                else:
-                    timeout(t_end - t0, rec).callbacks.append(on_last_bit)
+                timeout(t_end - t0, rec).callbacks.append(on_last_bit)
 
     # -- receive side ----------------------------------------------------------------------
     def _min_sinr_db(self, rec: Reception) -> float:

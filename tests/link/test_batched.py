@@ -9,7 +9,6 @@ and byte for byte of trace.jsonl; and a hand-worked overlap of two bursts at one
 from __future__ import annotations
 
 import pytest
-from simpy.events import NORMAL
 
 import acomms_sim
 from acomms_sim.link.channel import Channel
@@ -18,7 +17,6 @@ from acomms_sim.runner import trace_header
 from acomms_sim.scenario.build import build_world
 from acomms_sim.trace.records import RxRecord, TxRecord
 from acomms_sim.trace.sinks import CommsCounter, JsonlSink, MemorySink
-from acomms_sim.world import CountingEnvironment
 from tests.conftest import scenario
 
 
@@ -154,8 +152,8 @@ CASES["one node listening"] = scenario(  # a tap at auv2 (below)
     comms={"header_bytes": 12, "broadcast_phase": "random", "broadcast_period": 3.0})
 
 
-def _run(s, tmp_path, name, batched, tapped=None, env=None):
-    world = build_world(s) if env is None else build_world(s, env=env)
+def _run(s, tmp_path, name, batched, tapped=None):
+    world = build_world(s)
     # batched, even where every node listens (the channel would not batch there by itself),
     # or one reception at a time, as before batching
     world.channel._batched = batched
@@ -170,7 +168,7 @@ def _run(s, tmp_path, name, batched, tapped=None, env=None):
         world.hooks.subscribe(x)
     world.run()
     sink.close()
-    return counter.as_dict(), memory.rxs, path.read_bytes(), world
+    return counter.as_dict(), memory.rxs, path.read_bytes()
 
 
 @pytest.mark.parametrize("case", list(CASES))
@@ -178,8 +176,8 @@ def test_batched_equals_one_reception_at_a_time(case, tmp_path):
     s = CASES[case]
     tapped: list | None = [] if case == "one node listening" else None
     tapped0: list | None = [] if case == "one node listening" else None
-    counted, rxs, trace, _ = _run(s, tmp_path, "batched", True, tapped)
-    counted0, rxs0, trace0, _ = _run(s, tmp_path, "single", False, tapped0)
+    counted, rxs, trace = _run(s, tmp_path, "batched", True, tapped)
+    counted0, rxs0, trace0 = _run(s, tmp_path, "single", False, tapped0)
     assert len(rxs) > 100
     assert tapped == tapped0
     if tapped is not None:  # called at each delivery's last bit, in the trace's order
@@ -194,7 +192,7 @@ def test_batched_sinks_equal_sinks_one_by_one(tmp_path):
     # the same batched channel, its sinks called with rx_batch or (a record-only sink
     # subscribed beside them) one reception at a time: the same trace and figures
     s = CASES["lossy with dropouts"]
-    counted, _, trace, _ = _run(s, tmp_path, "a", True)
+    counted, _, trace = _run(s, tmp_path, "a", True)
     world = build_world(s)
     counter = CommsCounter(world.nodes, s.duration, s.comms.header_bytes)
     sink = JsonlSink(tmp_path / "b.jsonl", trace_header(s))
@@ -225,37 +223,10 @@ def test_order_of_equal_times_follows_the_fanout_as_the_send_time_grows(tmp_path
     real = Channel._layout_now
     monkeypatch.setattr(Channel, "_layout_now",
                         lambda self, *a: layouts.append(1) or real(self, *a))
-    _, rxs, trace, _ = _run(s, tmp_path, "batched", True)
-    _, rxs0, trace0, _ = _run(s, tmp_path, "single", False)
+    _, rxs, trace = _run(s, tmp_path, "batched", True)
+    _, rxs0, trace0 = _run(s, tmp_path, "single", False)
     assert len(layouts) > 1  # the order changed at least once
     assert rxs == rxs0 and trace == trace0
     first = [r.dst for r in rxs[:2]]
     last = [r.dst for r in rxs[-2:]]
     assert first == ["auv3", "auv2"] and last == ["auv2", "auv3"]
-
-
-class _OwnSchedule(CountingEnvironment):
-    """An environment whose ``schedule`` is its own: the channel then leaves its last-bit
-    events to SimPy (``Timeout``), as before it put them on the queue itself."""
-
-    def schedule(self, event, priority=NORMAL, delay=0):
-        super().schedule(event, priority, delay)
-
-
-@pytest.mark.parametrize("case, batched", [("agents listening, moving", False),
-                                           ("one node listening", True)])
-def test_last_bits_on_the_queue_equal_simpys_timeouts(case, batched, tmp_path):
-    # the channel's own last-bit events (``_LastBit``, on SimPy's queue as SimPy puts a
-    # Timeout) against SimPy's Timeouts: the same receptions, deliveries and trace, byte for
-    # byte, one reception at a time (transmit) and batched (_listeners)
-    s = CASES[case]
-    runs = []
-    for name, env in (("queue", None), ("timeouts", _OwnSchedule())):
-        tapped: list = []
-        counted, rxs, trace, world = _run(s, tmp_path, name, batched, tapped, env)
-        runs.append((counted, rxs, trace, tapped, world.env.events_scheduled))
-        assert (world.channel._queue is None) == (env is not None)
-    (counted, rxs, trace, tapped, n), (counted0, rxs0, trace0, tapped0, n0) = runs
-    assert len(rxs) > 100 and len(tapped) > 10
-    assert (rxs, tapped, trace, counted) == (rxs0, tapped0, trace0, counted0)
-    assert n == n0  # one event id each, as SimPy's own
