@@ -66,11 +66,15 @@ def make(name: str, duration: float | None, out: Path) -> str:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", type=Path, default=Path(__file__).parent / "figures" / "paper")
-    ap.add_argument("--duration", type=float, default=None)
+    ap.add_argument("--out", type=Path, default=Path(__file__).parent / "figures" / "paper",
+                    help="folder for the PNGs (default: docs/figures/paper, the published ones)")
+    ap.add_argument("--duration", type=float, default=None,
+                    help="shorten every run to this many simulated seconds (default: each "
+                    "scenario's own)")
     ap.add_argument("--jobs", type=int, default=1,
                     help="scenarios run at a time, each in its own process (default 1)")
-    ap.add_argument("names", nargs="*", default=NAMES)
+    ap.add_argument("names", nargs="*", default=NAMES,
+                    help="bundled scenarios to run (default: every paper-fig scenario)")
     args = ap.parse_args()
     if args.jobs < 1:
         ap.error(f"--jobs must be at least 1, got {args.jobs}")
