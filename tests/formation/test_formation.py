@@ -136,7 +136,9 @@ def _paper_score_running_min(positions, target, radius, candidates=72, w=2.0):
     p = np.asarray(positions, dtype=float)
     cx, cy = float(target[0]), float(target[1])
     angles = 2.0 * np.pi * np.arange(candidates) / candidates
-    pts = [(cx + radius * math.cos(a), cy + radius * math.sin(a)) for a in angles]
+    # the candidates from numpy's cos and sin, as paper_score takes them
+    pts = [(cx + radius * c, cy + radius * s)
+           for c, s in zip(np.cos(angles).tolist(), np.sin(angles).tolist(), strict=True)]
     slots = []
     for k in range(len(p)):
         a = math.atan2(p[k, 1] - cy, p[k, 0] - cx)
