@@ -69,11 +69,10 @@ class Plant:
 
     def position(self, i: int) -> tuple[float, float, float]:
         """Vehicle ``i``'s true position (m)."""
-        p = self.x[i]
-        return (float(p[0]), float(p[1]), float(p[2]))
+        return self.positions()[i]
 
     def positions(self) -> list[tuple[float, float, float]]:
-        """Every vehicle's true position (m), ``position(i)`` for each ``i``: made once for
+        """Every vehicle's true position (m), a tuple each, in vehicle order: made once for
         the states of this step (``step`` makes ``x`` a new array; a change to ``x`` in place
         is not seen until then). A transmission asks for every receiver's position at once."""
         x = self.x

@@ -610,24 +610,12 @@ class Channel:
                      | self.range_receivers.keys())
         seq = self._seq
         fanout = self._fanout.get(src) or self._fanout_of(src)
-        prop = self.propagation
-        # a straight line at one speed, no levels needed: _measure's numbers written out here
-        # (a moving link is measured at every transmission: the call was a fifth of it)
-        speed = (typing.cast(ConstantSpeedPropagation, prop).sound_speed
-                 if type(prop) in (ConstantSpeedPropagation, ThorpPropagation)
-                 and not self._levels else None)
-        dist_of = math.dist
         for dst, loss, link, active in fanout:
             if link is None:
                 if p_src is None:
                     p_src = position_of(src)
-                if speed is not None:
-                    dist = dist_of(p_src, position_of(dst))
-                    delay, level = dist / speed, 0.0
-                else:
-                    dist, delay, level = self._measure(p_src, position_of(dst))
-            else:
-                dist, delay, level = link
+                link = self._measure(p_src, position_of(dst))
+            dist, delay, level = link
             t_start = t0 + delay
             t_end = t_start + airtime
             rec = Reception(packet, src, dst, t_start, t_end, dist, delay, level)
@@ -933,34 +921,28 @@ class Channel:
                     cause = "half_duplex"
                 elif rec.collided:
                     cause = "collision"
-            self.receptions_resolved += 1
-            outcome = "lost" if cause else "delivered"
-            hooks = self._rx_hooks
             # a record only for what takes one: the record hooks, and a delivery's receivers
             # (a lost reception goes to the field hooks alone, as in ``_run_agenda``)
-            record = None
-            if hooks or cause is None:
-                record = RxRecord(now, rec.packet.id, rec.src, rec.dst, rec.t_start, rec.dist,
-                                  rec.delay, outcome, cause, rec.snr_db)
-                for hook in hooks:
-                    hook(record)
-            for hook in self._rx_fields:
-                hook(now, rec.packet.id, rec.src, rec.dst, rec.t_start, rec.dist, rec.delay,
-                     outcome, cause, rec.snr_db)
-            if rec.overlaps:
-                rec.overlaps = []  # break reference cycles between overlapping receptions
-            if record is None:
-                return
+            record = (RxRecord(now, rec.packet.id, rec.src, rec.dst, rec.t_start, rec.dist,
+                               rec.delay, "lost" if cause else "delivered", cause, rec.snr_db)
+                      if self._rx_hooks or cause is None else None)
         else:
             record, t_range, two_way = self._record(rec, now)
             cause = record.cause
-            self.receptions_resolved += 1
+        self.receptions_resolved += 1
+        if record is None:
+            for hook in self._rx_fields:
+                hook(now, rec.packet.id, rec.src, rec.dst, rec.t_start, rec.dist, rec.delay,
+                     "lost", cause, rec.snr_db)
+        else:
             for hook in self._rx_hooks:
                 hook(record)
             if self._rx_fields:
                 emit_fields(self._rx_fields, record)
-            if rec.overlaps:
-                rec.overlaps = []  # break reference cycles between overlapping receptions
+        if rec.overlaps:
+            rec.overlaps = []  # break reference cycles between overlapping receptions
+        if record is None:  # (lost: nothing to deliver)
+            return
         if cause is None:
             tap = self.taps.get(rec.dst)
             if tap is not None:

@@ -499,15 +499,9 @@ def build_world(s: Scenario, *, env: CountingEnvironment | None = None,
     fleet = build_fleet(s, world, moving, positions, target) if moving else None
     world.fleet = fleet
 
-    plant = fleet.plant if fleet is not None else None
-    vehicle_row = fleet.index if fleet is not None else {}
-
     def position_of(node: str) -> tuple[float, float, float]:
-        i = vehicle_row.get(node)
-        if i is not None and plant is not None:
-            # fleet.position_of's: every vehicle's, made once a step (a transmission asks
-            # for all its receivers')
-            return plant.positions()[i]
+        if fleet is not None and node in fleet.index:
+            return fleet.position_of(node)
         return positions[node]
 
     def speed_of(node: str) -> float:

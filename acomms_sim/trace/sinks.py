@@ -156,19 +156,12 @@ class JsonlSink:
         # (the same on every reception between two static nodes; a moving link's are
         # formatted again when they change, one entry a link); what the outcome repeats,
         # once per cause.
-        key = (src, dst)
-        link = self._links.get(key)
+        link = self._links.get((src, dst))
         if link is None or link[2] != dist_m or link[3] != delay_s:
             head = (link[0] if link is not None else
                     f', "src": {self._n(src)}, "dst": {self._n(dst)}, "t_start": ')
-            if (type(dist_m) is float and type(delay_s) is float
-                    and (dist_m + delay_s) - (dist_m + delay_s) == 0.0):
-                # both finite Python floats (a moving link's, every time): repr is what _f
-                # writes, without its two calls
-                mid = f', "dist_m": {dist_m!r}, "delay_s": {delay_s!r}, '
-            else:
-                mid = f', "dist_m": {_f(dist_m)}, "delay_s": {_f(delay_s)}, '
-            link = self._links[key] = (head, mid, dist_m, delay_s)
+            link = self._links[(src, dst)] = (
+                head, f', "dist_m": {_f(dist_m)}, "delay_s": {_f(delay_s)}, ', dist_m, delay_s)
         fate = self._fates.get((outcome, cause))
         if fate is None:
             text = "null" if cause is None else f'"{cause}"'
