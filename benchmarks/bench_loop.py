@@ -13,7 +13,13 @@ Cases:
   ``estimation.motion_model=constant_velocity``, 400 s (targets: 500x and 1000x);
 - N agents (3, 6, 12, 24) tracking a target cruising at 0.5 m/s (``bench_agents.py``'s
   scenario) for ``--duration-n`` simulated seconds with the default estimator (targets: 100x
-  at 12, 30x at 24), and the exponent ``b`` of the least-squares fit ``cpu = a N^b``.
+  at 12, 30x at 24), and the exponent ``b`` of the least-squares fits ``cpu = a N^b`` and
+  ``wall = a N^b``.
+
+From 300 closed-loop filters (18 agents) part of each prediction step runs on a second thread
+(``behaviour.paper.PredictAhead``) when the run may use two cores: there the CPU time counts
+both threads and exceeds the wall time. ``ACOMMS_SIM_THREADS=1`` in the environment keeps
+every run on one thread (the children inherit it).
 
 With ``--base DIR`` (another checkout, e.g. ``git worktree add /tmp/loop-base COMMIT``) every
 case runs there too, alternating with this checkout run by run at the same load; each line
@@ -118,7 +124,7 @@ def main() -> None:
     for n in args.agents:
         cases.append((f"{n} agents, {args.duration_n:.0f} s", {
             "bundled": None, "scenario": agents_scenario(n, args.duration_n)}))
-    per_n: dict[str, dict[int, float]] = {k: {} for k in trees}
+    per_n: dict[str, dict[int, dict[str, float]]] = {k: {} for k in trees}
     for label, spec in cases:
         runs: dict[str, list[dict]] = {k: [] for k in trees}
         for _ in range(args.repeat):  # alternate the trees run by run, at the same load
@@ -128,14 +134,16 @@ def main() -> None:
             print(line(label, name, runs[name]), flush=True)
             if spec["bundled"] is None:
                 n = spec["scenario"]["agents"]["count"]
-                per_n[name][n] = statistics.median(r["cpu"] for r in runs[name])
+                per_n[name][n] = {k: statistics.median(r[k] for r in runs[name])
+                                  for k in ("cpu", "wall")}
     for name, costs in per_n.items():
         if len(costs) >= 2:
             ns = np.array(sorted(costs), dtype=float)
-            b, log_a = np.polyfit(np.log(ns), np.log([costs[int(n)] for n in ns]), 1)
-            print(f"cost vs N [{'closed_loop':>17}] {name:>4}: cpu ~ {math.exp(log_a):.3g} s "
-                  f"* N^{b:.2f} per {args.duration_n:.0f} simulated s (N = "
-                  f"{', '.join(str(int(n)) for n in ns)})")
+            for kind in ("cpu", "wall"):  # (cpu: both threads' where the worker runs)
+                b, log_a = np.polyfit(np.log(ns), np.log([costs[int(n)][kind] for n in ns]), 1)
+                print(f"cost vs N [{'closed_loop':>17}] {name:>4}: {kind} ~ "
+                      f"{math.exp(log_a):.3g} s * N^{b:.2f} per {args.duration_n:.0f} "
+                      f"simulated s (N = {', '.join(str(int(n)) for n in ns)})")
 
 
 if __name__ == "__main__":

@@ -40,7 +40,12 @@ from acomms_sim.agent.behaviour.base import (
     TargetFix,
 )
 from acomms_sim.agent.control.autopilot import force_to_thrust
-from acomms_sim.agent.control.compiled import closed_loop_call, law_constants, warm_up
+from acomms_sim.agent.control.compiled import (
+    closed_loop_call,
+    law_constants,
+    rows_differ,
+    warm_up,
+)
 from acomms_sim.agent.control.lqr import LQRGains
 from acomms_sim.agent.dynamics.params import VehicleParams
 from acomms_sim.agent.estimation.bank import EstimatorBank
@@ -53,6 +58,7 @@ from acomms_sim.agent.formation import scoring
 from acomms_sim.agent.formation.base import Assignment
 from acomms_sim.agent.planner import moving_setpoint
 from acomms_sim.agent.tracking import TargetTracker
+from acomms_sim.agent.worker import Job, cores, worker
 
 _COV6_ROWS, _COV6_COLS = np.array([0, 1, 2, 0, 0, 1]), np.array([0, 1, 2, 1, 2, 2])
 """The upper triangle of a position covariance: xx, yy, zz, xy, xz, yz."""
@@ -276,10 +282,15 @@ class ClosedLoopPredictor:
             self._call = closed_loop_call(self.X, self.P, self.Q, self.slot, self.vel,
                                           self.face, self.lead, s.estimation_dt, self.law,
                                           STATE_BOUNDS, s.predict_method == "rk4")
+        self.control_dt = agents[0].control_dt
+        self.ahead = (PredictAhead(self) if self.law is not None and total >= AHEAD_MIN_FILTERS
+                      and cores() >= 2 else None)
 
     def tick(self, k: int, t: float) -> None:
         if k % self.every == 0 and k > 0:
             self.predict(t)
+            if self.ahead is not None:  # the next step, at the fleet's next tick's time
+                self.ahead.start((k + self.every) * self.control_dt)
 
     def predict(self, t: float) -> None:
         """Every filter of every agent from ``t - predict_step_s`` to ``t``."""
@@ -287,8 +298,9 @@ class ClosedLoopPredictor:
         if self.law is not None:
             # the agents' plans are views of slot, vel, face and plan_t (bind_plans)
             np.subtract(t - s.estimation_dt, self.plan_t, out=self.lead)
-            kernel, args = self._call
-            kernel(*args)
+            if self.ahead is None or not self.ahead.finish():
+                kernel, args = self._call
+                kernel(*args)
             for bank in self.banks:
                 bank.stepped()
             return
@@ -307,6 +319,113 @@ class ClosedLoopPredictor:
             m = len(a.bank.subjects)
             a.bank.apply_step(x_next[start:start + m], F[start:start + m])
             start += m
+
+
+AHEAD_MIN_FILTERS = 300
+"""From this many closed-loop filters (18 agents: 306), part of each step's prediction is
+computed ahead on the other core (``PredictAhead``); with fewer the hand-over costs about what
+it saves (measured at 12, 16, 18 and 24 agents: docs/performance.md, "Issue 12: the next step
+on the other core")."""
+
+
+class PredictAhead:
+    """Part of the closed-loop filters' next step computed on the other core while the loop
+    goes on.
+
+    After the step at ``t``, ``start(t_next)`` copies the kernel's inputs for the first
+    ``ahead`` filters (their ``X``, ``P``; their plans ``slot``, ``vel``, ``face`` and the lead
+    each will have at ``t_next``) and hands the copy to the worker thread (``agent.worker``;
+    the kernel releases the GIL). At the step at ``t_next``, ``finish()`` predicts the other
+    filters itself, then waits for the worker and compares each of its filters' inputs now
+    with those it was given, bit for bit (``compiled.rows_differ``): a filter that changed
+    meanwhile (an EKF update, a new plan) is predicted again from its inputs now, the others
+    take the worker's result. A filter's prediction depends on its own inputs only, not on the
+    other filters in the call (``tests/agent/test_compiled.py``), so the results are the same
+    bits as one call for all, whatever the timing and however the filters are shared.
+
+    The share moves to where the time is: ``ahead`` grows by ``STEP`` filters when the worker
+    had finished before it was waited for, and shrinks by ``STEP`` (to ``least``, never to
+    none) when it had not (the other core may be slower, or busy with another job).
+
+    Parameters
+    ----------
+    predictor : ClosedLoopPredictor
+        Compiled (``law`` set); its arrays are the live inputs.
+    """
+
+    STEP = 8
+
+    def __init__(self, predictor: ClosedLoopPredictor) -> None:
+        p = predictor
+        self.est_dt = p.s.estimation_dt
+        self.plan_t = p.plan_t
+        self.kernel, args = p._call
+        self.live = (p.X, p.P, p.slot, p.vel, p.face, p.lead)
+        self.given = tuple(a.copy() for a in self.live)  # the inputs the worker was given
+        self.out = (p.X.copy(), p.P.copy())  # what it predicts them to (in place)
+        self.Q, self.rest = args[2], args[7:]  # the kernel's other arguments: constants
+        m = self.m = len(p.X)
+        self._now = [a.reshape(m, -1).view(np.int64) for a in self.live]
+        self._then = [a.reshape(m, -1).view(np.int64) for a in self.given]
+        self.changed = np.zeros(m, dtype=np.bool_)
+        self.ahead = (2 * m) // 3
+        self.least = min(self.STEP, m // 2)  # (never none: the share can grow again)
+        self._job: Job | None = None
+        self._started = 0  # the rows the pending job predicts
+        self.reused = self.redone = self.here = 0
+        """Filter steps taken from the worker, predicted again (changed meanwhile), and
+        predicted at the step (not given to the worker)."""
+
+    def start(self, t_next: float) -> None:
+        """Predict a copy of the first ``ahead`` filters' inputs as they are now to
+        ``t_next``, on the worker."""
+        n = self._started = self.ahead
+        X, P, slot, vel, face, _ = self.live
+        gX, gP, gslot, gvel, gface, glead = self.given
+        oX, oP = self.out
+        np.copyto(gX[:n], X[:n])
+        np.copyto(gP[:n], P[:n])
+        np.copyto(gslot[:n], slot[:n])
+        np.copyto(gvel[:n], vel[:n])
+        np.copyto(gface[:n], face[:n])
+        np.subtract(t_next - self.est_dt, self.plan_t[:n], out=glead[:n])  # as predict will
+        np.copyto(oX[:n], X[:n])
+        np.copyto(oP[:n], P[:n])
+        self._job = worker().submit(self.kernel, (
+            oX[:n], oP[:n], self.Q, gslot[:n], gvel[:n], gface[:n], glead[:n], *self.rest))
+
+    def finish(self) -> bool:
+        """The step now (the live arrays predicted in place), from the worker's result where
+        its filters' inputs did not change; False if nothing was started (nothing done)."""
+        job = self._job
+        if job is None:
+            return False
+        self._job = None
+        n = self._started
+        X, P, slot, vel, face, lead = self.live
+        if n < self.m:  # the rest here, while the worker finishes
+            self.kernel(X[n:], P[n:], self.Q, slot[n:], vel[n:], face[n:], lead[n:],
+                        *self.rest)
+            self.here += self.m - n
+        early = not job.running()
+        job.wait()
+        self.ahead = min(self.m, n + self.STEP) if early else max(self.least, n - self.STEP)
+        changed = self.changed[:n]
+        changed[:] = False
+        for now, then in zip(self._now, self._then, strict=True):
+            rows_differ(now[:n], then[:n], changed)
+        oX, oP = self.out
+        redo = np.flatnonzero(changed)
+        if len(redo):  # (their inputs now, taken before the worker's rows are copied over)
+            Xr, Pr = X[redo], P[redo]
+            self.kernel(Xr, Pr, self.Q, slot[redo], vel[redo], face[redo], lead[redo],
+                        *self.rest)
+            oX[redo], oP[redo] = Xr, Pr
+        np.copyto(X[:n], oX[:n])
+        np.copyto(P[:n], oP[:n])
+        self.redone += len(redo)
+        self.reused += n - len(redo)
+        return True
 
 
 class PaperEstimates:

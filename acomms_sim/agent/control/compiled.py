@@ -52,7 +52,8 @@ from acomms_sim.agent.dynamics.rigid_body import polynomial_form
 __all__ = ["LawConstants", "advance_plant", "closed_loop_call", "closed_loop_predict",
            "delayed_update", "entry", "gauss_markov", "joseph_update", "kernel_args",
            "law_constants", "linear_predict", "moving_setpoints", "patterns", "plant_step",
-           "planner_references", "predict_closed_loop", "sample_rows", "warm_up"]
+           "planner_references", "predict_closed_loop", "rows_differ", "sample_rows",
+           "warm_up"]
 
 _F64 = NDArray[np.float64]
 
@@ -436,6 +437,20 @@ def linear_predict(X: _F64, P: _F64, F: _F64, Q: _F64) -> None:
         _mm(F, P[i], FP)
         _mm(FP, F.T, P[i])
         P[i] += Q
+
+
+@_jit
+def rows_differ(now: NDArray[np.int64], then: NDArray[np.int64],
+                out: NDArray[np.bool_]) -> None:
+    """``out[i] = True`` where row i of ``now`` and ``then`` (M, K) differ, bit for bit (float
+    arrays viewed as int64: -0.0 and +0.0 differ, a NaN equals itself); other rows untouched
+    (``paper.PredictAhead``: which filters' inputs changed while their step was computed)."""
+    for i in range(now.shape[0]):
+        bits = 0
+        for j in range(now.shape[1]):  # (no early exit: the loop vectorises)
+            bits |= now[i, j] ^ then[i, j]
+        if bits != 0:
+            out[i] = True
 
 
 @_jit
@@ -1553,6 +1568,8 @@ def warm_up(c: LawConstants) -> None:
     sample_rows(x, x, np.zeros(3), 0.0, 0.0, 0.0, np.empty((3, 16)))
     joseph_update(np.zeros((2, 1)), np.eye(2), np.zeros(1), np.ones((1, 2)), np.eye(1))
     linear_predict(np.zeros((2, 6, 1)), np.zeros((2, 6, 6)), np.eye(6), np.eye(6))
+    rows_differ(np.zeros((2, 3), dtype=np.int64), np.zeros((2, 3), dtype=np.int64),
+                np.zeros(2, dtype=np.bool_))
     for n in (6, 12):
         delayed_update(np.zeros((n, 1)), np.eye(n), np.zeros(3), 0.1, 1.0, np.zeros(0))
         delayed_update(np.zeros((n, 1)), np.eye(n), np.zeros(3), 0.1, 1.0, np.ones(n))
