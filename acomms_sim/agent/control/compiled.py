@@ -1446,13 +1446,12 @@ def _block_covariance(D: _F64, Ps: _F64, FP: _F64, acc: _F64, dcols: NDArray[np.
     for r in range(12):
         for c in range(12):
             for i in range(B):
-                acc[i] = 0.0
-            for e in range(dcount[r]):
-                q = dcols[r, e]
+                FP[c, i] = 0.0
+        for e in range(dcount[r]):  # (each FP[c, i] still summed over q ascending)
+            q = dcols[r, e]
+            for c in range(12):
                 for i in range(B):
-                    acc[i] += D[r, q, i] * Ps[q, c, i]
-            for i in range(B):
-                FP[c, i] = acc[i]
+                    FP[c, i] += D[r, q, i] * Ps[q, c, i]
         for c in range(r, 12):
             for i in range(B):
                 acc[i] = 0.0
