@@ -100,6 +100,7 @@ class Worker:
             finally:
                 self._free.release()
                 job._done.release()
+            del job  # (the last job's arrays are not kept alive until the next)
 
 
 _WORKER: Worker | None = None

@@ -324,8 +324,8 @@ class ClosedLoopPredictor:
 AHEAD_MIN_FILTERS = 300
 """From this many closed-loop filters (18 agents: 306), part of each step's prediction is
 computed ahead on the other core (``PredictAhead``); with fewer the hand-over costs about what
-it saves (measured at 12, 16, 18 and 24 agents: docs/performance.md, "Issue 12: the next step
-on the other core")."""
+it saves (measured at 12, 16, 18 and 24 agents: docs/performance.md, "Issue 12: the loop,
+eighth pass")."""
 
 
 class PredictAhead:
