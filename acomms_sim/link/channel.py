@@ -930,19 +930,17 @@ class Channel:
             record, t_range, two_way = self._record(rec, now)
             cause = record.cause
         self.receptions_resolved += 1
-        if record is None:
+        if rec.overlaps:
+            rec.overlaps = []  # break reference cycles between overlapping receptions
+        if record is None:  # lost, and no record hook: the fields, and nothing to deliver
             for hook in self._rx_fields:
                 hook(now, rec.packet.id, rec.src, rec.dst, rec.t_start, rec.dist, rec.delay,
                      "lost", cause, rec.snr_db)
-        else:
-            for hook in self._rx_hooks:
-                hook(record)
-            if self._rx_fields:
-                emit_fields(self._rx_fields, record)
-        if rec.overlaps:
-            rec.overlaps = []  # break reference cycles between overlapping receptions
-        if record is None:  # (lost: nothing to deliver)
             return
+        for hook in self._rx_hooks:
+            hook(record)
+        if self._rx_fields:
+            emit_fields(self._rx_fields, record)
         if cause is None:
             tap = self.taps.get(rec.dst)
             if tap is not None:
