@@ -18,7 +18,10 @@ process, the clock of the control grid (``control.rate_hz``), does at each tick,
 2. every pinger period: each vehicle's fix of the target, handed to its behaviour;
 3. the behaviours whose wake-up is due run (in the order they asked), before
 4. the formation log (the views the agents reported), the set-points' references at this tick,
-   every output period the recording, and the plant's step with the navigation error's.
+   every output period the recording, and the plant's step with the navigation error's (the
+   references and the step in one compiled call, ``Plant.track_and_advance``, when the
+   autopilot drives every vehicle: the step is then computed before the record and taken
+   after it, which reads the states before the step either way).
 
 Packets: ``message_of`` gives what a vehicle's periodic broadcast says (its navigated
 position, stamped now); ``receiver`` hands a delivered packet to the receiving agent's
@@ -330,12 +333,19 @@ class Fleet:
             if plans:
                 self.recorder.plans(t, plans)
                 plans.clear()  # (the contexts append to this list)
-            planner.update_at(t, plant.x)
+            # the references at t and the plant's step in one call where it can (the step
+            # taken after the record, which reads the states before it: the same bits)
+            x_next = plant.track_and_advance(planner, navigation.err, t, dt)
+            if x_next is None:
+                planner.update_at(t, plant.x)
             if record_at <= t + 1e-9:
                 self._record(t)
                 records += 1
                 record_at = records * record_period
-            plant.step(navigation.err, planner.ref, None, dt)
+            if x_next is None:
+                plant.step(navigation.err, planner.ref, None, dt)
+            else:
+                plant.x = x_next
             navigation.step(k)
             self._tick_t = None
             k += 1

@@ -105,6 +105,17 @@ class Planner:
         if self._fixed_yaw:
             self._hold_yaws()
 
+    @property
+    def fixed_yaw(self) -> bool:
+        """Whether any vehicle holds a fixed yaw (``update_at`` then sets it after the
+        references: ``plant.Plant.track_and_advance`` leaves such a period to the two calls)."""
+        return self._fixed_yaw
+
+    @property
+    def lead(self) -> NDArray[np.float64]:
+        """How long each set-point has moved at the last update (n,), s (written in place)."""
+        return self._lead
+
     def _hold_yaws(self) -> None:
         fixed = ~np.isnan(self.yaw)
         self.ref[fixed, 5] = self.yaw[fixed]

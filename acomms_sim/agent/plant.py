@@ -13,7 +13,7 @@ from (``planner.py``), the navigation error (``navigation.py``), the models them
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -27,6 +27,9 @@ from acomms_sim.agent.control.lqr import LQRGains
 from acomms_sim.agent.dynamics.integrators import advance
 from acomms_sim.agent.dynamics.params import VehicleParams
 from acomms_sim.agent.dynamics.thrusters import delivered_thrust
+
+if TYPE_CHECKING:
+    from acomms_sim.agent.planner import Planner
 
 
 class Plant:
@@ -66,6 +69,7 @@ class Plant:
             # is not kept: one buffer; the placeholder for a feed-forward it computes itself)
             self._kernel = (compiled.advance_plant, compiled.kernel_args(law),
                             np.empty((n, params.allocation.shape[1])), compiled._NO_FF)
+            self._tracking = compiled.track_and_advance
 
     def position(self, i: int) -> tuple[float, float, float]:
         """Vehicle ``i``'s true position (m)."""
@@ -97,6 +101,25 @@ class Plant:
         if self._any_direct:  # (else none is thrust directly: nothing to give back)
             self.direct[i] = False
             self._any_direct = bool(self.direct.any())
+
+    def track_and_advance(self, planner: Planner, nav_err: NDArray[np.float64], t: float,
+                          dt: float) -> NDArray[np.float64] | None:
+        """``planner.update_at(t, x)`` and then ``step(nav_err, planner.ref, None, dt)`` in one
+        compiled call (the fleet's control period: the same arithmetic, so the same bits),
+        except that the state after the step is returned, not yet taken: the caller sets
+        ``x`` to it once it has read the states before (the fleet's record). None, and
+        nothing done, unless the autopilot drives every vehicle and none holds a fixed yaw
+        (then make the two calls)."""
+        if self._kernel is None or self._any_direct or planner.fixed_yaw:
+            return None
+        _, args, thrust, no_ff = self._kernel
+        x = self.x
+        x_next = np.empty_like(x)
+        self._tracking(x, planner.ref, planner.slot, planner.vel, planner.face, t, planner.t0,
+                       planner.lead, nav_err, float(dt),
+                       0 if self.substeps is None else int(self.substeps), True, x_next,
+                       thrust, no_ff, *args)
+        return x_next
 
     def step(self, nav_err: NDArray[np.float64], ref: NDArray[np.float64],
              ff_thrust: NDArray[np.float64] | None, dt: float) -> None:

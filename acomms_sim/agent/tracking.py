@@ -4,8 +4,9 @@ Lives here: ``Pinger`` (world side: each vehicle's fix of the target relative to
 Gaussian noise of ``sensing.pinger_noise_m`` per axis, from the ``pinger`` stream) and
 ``TargetTracker`` (agent side: a constant-velocity Kalman filter, filterpy ``KalmanFilter``,
 acceleration noise ``estimation.target_process_noise``, fed with the fixes at the agent's
-navigated position; its update is filterpy's arithmetic compiled,
-``control.compiled.joseph_update``). Not here: the target's motion (``acomms_sim.target``).
+navigated position; its prediction and update are filterpy's arithmetic compiled,
+``control.compiled.linear_predict`` and ``joseph_update``, in place). Not here: the target's
+motion (``acomms_sim.target``).
 """
 
 from __future__ import annotations
@@ -74,9 +75,12 @@ class TargetTracker:
         self.q = process_noise
         self._fq = {} if fq_cache is None else fq_cache
         # compiled (imported here: importing the agent package should not load numba)
-        from acomms_sim.agent.control.compiled import joseph_update
+        from acomms_sim.agent.control.compiled import joseph_update, linear_predict
 
-        self._joseph = joseph_update
+        self._joseph, self._linear_predict = joseph_update, linear_predict
+        # the filter as a bank of one, for linear_predict (views: the predictions and the
+        # updates work in place, so kf.x and kf.P stay these arrays)
+        self._X, self._P = kf.x[None], kf.P[None]
 
     def predict_to(self, t: float) -> None:
         """Predict the track to ``t`` (nothing if it is there already)."""
@@ -86,8 +90,10 @@ class TargetTracker:
             fq = self._fq.get(key)
             if fq is None:
                 fq = self._fq[key] = constant_velocity_FQ(dt, self.q)
-            self.kf.F, self.kf.Q = fq
-            self.kf.predict()
+            # filterpy's KalmanFilter.predict arithmetic (``x = F x``, ``P = F P F' + Q``, its
+            # alpha 1), compiled, in place: 6.2 -> 2.1 us a prediction (docs/performance.md,
+            # ninth pass)
+            self._linear_predict(self._X, self._P, fq[0], fq[1])
             self.t = t
 
     def update(self, t: float, position: NDArray[np.float64]) -> None:

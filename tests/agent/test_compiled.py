@@ -128,6 +128,43 @@ def test_the_planners_update_at_is_its_update_bit_for_bit():
     assert ref[2, 5] == 0.7 and ref[2, :3].tolist() == [4.0, 4.0, 4.0]
 
 
+@pytest.mark.parametrize("substeps", [None, 2])
+def test_track_and_advance_is_the_planners_update_then_the_plants_step(substeps):
+    # one call for the references at t and the step (the fleet's control period): the same
+    # bits as update_at then step; the state after the step is returned, not taken. With a
+    # fixed yaw held, or a vehicle thrust directly, it does nothing and says so (None).
+    # By hand: vehicle 0's slot commanded at t0 = 1 s at (2, 0, -5) moving at (0, 0.5, 0)
+    # is at (2, 1.5, -5) at t = 4 s
+    from acomms_sim.agent.planner import Planner
+    from acomms_sim.agent.plant import Plant
+
+    rng = np.random.default_rng(8)
+    x = _states(rng, 3, 5.0)
+    nav = rng.normal(0.0, 0.2, (3, 3))
+    plants = [Plant(x, P, G, substeps) for _ in range(2)]
+    face0 = rng.normal(0, 5, (3, 3))
+    planners = [Planner(x, face0, P) for _ in range(2)]
+    for pl in planners:
+        pl.command(0, np.array([2.0, 0, -5]), np.array([0.0, 0.5, 0]), np.array([9.0, 9, -5]),
+                   None, 1.0)
+    planners[0].update_at(4.0, plants[0].x)
+    plants[0].step(nav, planners[0].ref, None, 0.05)
+    before = plants[1].x
+    x_next = plants[1].track_and_advance(planners[1], nav, 4.0, 0.05)
+    assert x_next is not None and plants[1].x is before  # not taken yet
+    assert np.array_equal(planners[1].ref, planners[0].ref)
+    assert np.array_equal(x_next, plants[0].x)
+    assert planners[1].ref[0, :3].tolist() == [2.0, 1.5, -5.0]
+    assert planners[1].lead[0] == 3.0
+    # a fixed yaw: the two calls (update_at then sets the yaw after the references)
+    planners[1].command(2, np.array([4.0, 4, 4]), np.zeros(3), None, 0.7, 1.0)
+    assert planners[1].fixed_yaw
+    assert plants[1].track_and_advance(planners[1], nav, 4.05, 0.05) is None
+    # a vehicle thrust directly: the two calls too
+    plants[0].command_thrust(1, np.zeros(P.allocation.shape[1]))
+    assert plants[0].track_and_advance(planners[0], nav, 4.05, 0.05) is None
+
+
 @pytest.mark.parametrize("method", ["euler", "rk4"])
 @pytest.mark.parametrize("spread", [1.0, 30.0])
 def test_the_closed_form_jacobian_is_the_central_difference(method, spread):

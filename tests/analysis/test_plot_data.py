@@ -204,12 +204,12 @@ def _lines(fig):
             for ax_i, ax in enumerate(fig.axes) for line in ax.lines]
 
 
-def _tiny_row_groups(run, dest):
-    """A copy of a run whose tables are written in row groups of 7 rows."""
+def _tiny_row_groups(run, dest, rows):
+    """A copy of a run whose tables are written in row groups of ``rows`` rows."""
     shutil.copytree(run, dest)
     for name in ("states.parquet", "estimates.parquet"):
         table = pq.read_table(run / name)
-        pq.write_table(table, dest / name, row_group_size=7)
+        pq.write_table(table, dest / name, row_group_size=rows)
         assert pq.ParquetFile(dest / name).metadata.num_row_groups > 100
     return dest
 
@@ -219,10 +219,12 @@ def test_a_figure_from_tiny_row_groups_read_a_few_rows_at_a_time_is_the_same(
         fig6_run, tmp_path, monkeypatch, figure):
     saved = Saved(monkeypatch)
     getattr(plots, figure)(fig6_run, tmp_path / "whole.png")
-    tiny = _tiny_row_groups(fig6_run, tmp_path / "tiny")
+    # row groups of 29 rows read 23 at a time (more than a hundred groups, and batches that
+    # straddle them: 29 and 23 have no common factor); 7 and 5 took seconds more per figure
+    tiny = _tiny_row_groups(fig6_run, tmp_path / "tiny", rows=29)
     batches = plot_data.table_batches
     monkeypatch.setattr(plots, "table_batches",
-                        lambda path, columns=None, **_: batches(path, columns, batch_rows=5))
+                        lambda path, columns=None, **_: batches(path, columns, batch_rows=23))
     getattr(plots, figure)(tiny, tmp_path / "tiny.png")
     a, b = (_lines(f) for f in saved.figures)
     assert len(a) == len(b) > 3

@@ -138,7 +138,7 @@ def many_receivers_run(tmp_path_factory):
                                                 "estimation.motion_model=constant_velocity"])
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        acomms_sim.run(s, out)
+        acomms_sim.run(s, out, plots=False)  # (the test draws comms.png itself)
     return out
 
 

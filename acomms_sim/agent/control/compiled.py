@@ -15,6 +15,8 @@ kept on the gains) and the kernels, each one call for every agent or filter at o
   then ``P = F P F' + Q`` in place;
 - ``moving_setpoints``: the set-points moving with the target (``planner.moving_setpoint``),
   and ``planner_references``, the planner's update that calls it;
+- ``track_and_advance``: ``planner_references`` then ``advance_plant``, the fleet's control
+  period in one call;
 - ``gauss_markov``: a block of the navigation errors' recursion (``navigation.py``);
 - ``sample_rows``: one output period's rows of states.parquet (``recorder.py``);
 - ``joseph_update``, ``delayed_update``, ``linear_predict``: the estimators' measurement
@@ -53,7 +55,7 @@ __all__ = ["LawConstants", "advance_plant", "closed_loop_call", "closed_loop_pre
            "delayed_update", "entry", "gauss_markov", "joseph_update", "kernel_args",
            "law_constants", "linear_predict", "moving_setpoints", "patterns", "plant_step",
            "planner_references", "predict_closed_loop", "rows_differ", "sample_rows",
-           "warm_up"]
+           "track_and_advance", "warm_up"]
 
 _F64 = NDArray[np.float64]
 
@@ -643,6 +645,23 @@ def advance_plant(x: _F64, ref: _F64, ff_in: _F64, use_ff: bool, offset: _F64,
     h = dt / substeps
     _integrate(x, b, k1, h, substeps, rk4, x_out, term_weight, term_row, gathers, f)
 
+
+
+@_jit
+def track_and_advance(x: _F64, ref: _F64, slot: _F64, vel: _F64, face: _F64, t: float,
+                      t0: _F64, lead: _F64, offset: _F64, dt: float, substeps: int, rk4: bool,
+                      x_out: _F64, thrust_out: _F64, no_ff: _F64, split: _F64, ff_map: _F64,
+                      drag: _F64, allocation: _F64, minv: _F64, term_weight: _F64,
+                      term_row: NDArray[np.int64], gathers: NDArray[np.int64], rate: _F64,
+                      limits: _F64) -> None:
+    """A control period of the fleet in one call (``plant.Plant.track_and_advance``):
+    ``planner_references`` at ``t`` into ``ref``, then ``advance_plant`` of ``x`` toward it
+    with the drag feed-forward computed from it and the navigation error ``offset``. The two
+    kernels' arithmetic, called in turn: the same bits as the two calls."""
+    planner_references(ref, slot, vel, face, t, t0, lead, x)
+    advance_plant(x, ref, no_ff, False, offset, True, dt, substeps, rk4, x_out, thrust_out,
+                  split, ff_map, drag, allocation, minv, term_weight, term_row, gathers, rate,
+                  limits)
 
 @_jit
 def _integrate(x: _F64, b: _F64, k1: _F64, h: float, substeps: int, rk4: bool, x_out: _F64,
@@ -1551,6 +1570,10 @@ def warm_up(c: LawConstants) -> None:
     x = np.zeros((2, 12))
     for rk4 in (True, False):
         plant_step(x, x.copy(), c, 0.05, None, rk4)
+        track_and_advance(x, x.copy(), np.zeros((2, 3)), np.zeros((2, 3)), np.ones((2, 3)),
+                          0.0, np.zeros((2, 1)), np.zeros(2), np.zeros((2, 3)), 0.05, 0, rk4,
+                          np.empty_like(x), np.empty((2, c.allocation.shape[1])), _NO_FF,
+                          *_args(c))
         plant_step(x, x.copy(), c, 0.05, None, rk4, position_offset=np.zeros((2, 3)))
         plant_step(x, x.copy(), c, 0.05, None, rk4, np.zeros((2, c.allocation.shape[1])),
                    np.zeros((2, 3)))
