@@ -33,6 +33,7 @@ from acomms_sim.link import channel
 PIECES: list[tuple[Any, str, str]] = [
     (paper.ClosedLoopPredictor, "predict", "closed-loop prediction"),
     (fleet.Fleet, "_record", "record (states, estimates, sink)"),
+    (plant.Plant, "track_and_advance", "references and plant step"),
     (plant.Plant, "step", "plant step"),
     (paper.PaperAgent, "plan", "formation update (plan)"),
     (fleet.Fleet, "_ping", "pinger fixes"),

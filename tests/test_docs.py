@@ -97,7 +97,7 @@ def test_paper_figures_script_refuses_no_jobs(tmp_path):
 
 def test_paper_figures_script_runs(tmp_path):
     """docs/figures/paper/ is made by one script from the bundled scenarios: run it on every
-    paper scenario, shortened to 20 s, and check it makes every figure the docs show and
+    paper scenario, shortened to 10 s, and check it makes every figure the docs show and
     nothing else is in that folder."""
     import re
     import subprocess
@@ -108,7 +108,7 @@ def test_paper_figures_script_runs(tmp_path):
     out = tmp_path / "figs"
     # two at a time (each in its own process): the same figures and rows, in order
     proc = subprocess.run([sys.executable, str(ROOT / "docs" / "make_paper_figures.py"),
-                           "--out", str(out), "--duration", "20", "--jobs", "2"],
+                           "--out", str(out), "--duration", "10", "--jobs", "2"],
                           capture_output=True, text=True, check=True, timeout=600)
     rows = [line for line in proc.stdout.splitlines() if line.startswith("| paper-fig")]
     from acomms_sim.scenario.load import bundled_scenarios

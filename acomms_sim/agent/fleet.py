@@ -285,14 +285,13 @@ class Fleet:
     def _record(self, t: float) -> None:
         x = self.plant.x
         recorder = self.recorder
-        recorder.states(t, x, self.planner.ref)
         batch = self._estimate_batch
         if batch is not None:
             positions, cov6 = batch(t)
-            recorder.estimates_stacked(t, self._batch_layout, positions, cov6,
-                                       x[:, :3].take(self._batch_rows, 0))
-            recorder.emit()
+            recorder.record_stacked(t, x, self.planner.ref, self._batch_layout, positions,
+                                    cov6, x[:, :3].take(self._batch_rows, 0))
             return
+        recorder.states(t, x, self.planner.ref)
         for b, a in zip(self.behaviours, self.ids, strict=True):
             est = b.estimates(t)
             if est is not None:

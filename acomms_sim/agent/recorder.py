@@ -193,6 +193,10 @@ class Recorder:
         self.tolerance = agreement_tolerance_rad
         self.sink: RecordSink = sink if sink is not None else MemorySink()
         self._pending: Sample | None = None
+        n = len(self.ids)
+        # a sample's x, ref and target as views of its rows (the index tuples made once)
+        self._views = ((slice(0, n), slice(0, 12)), (slice(0, n), slice(12, 16)),
+                       (n, slice(0, 12)))
         # compiled (imported here: importing the agent package should not load numba)
         from acomms_sim.agent.control.compiled import sample_rows
 
@@ -201,18 +205,31 @@ class Recorder:
     def states(self, t: float, x: NDArray[np.float64], ref: NDArray[np.float64]) -> None:
         """Begin the sample at ``t``: the true states ``x`` (n, 12), the set-points ``ref``
         (n, 12; x y z and yaw are kept) and the target."""
+        self._pending = self._sample(t, x, ref)
+
+    def _sample(self, t: float, x: NDArray[np.float64], ref: NDArray[np.float64]) -> Sample:
         tpos, tvel = self.target.state(t)
         vx, vy, vz = tvel.tolist()
         speed = math.hypot(vx, vy)
         yaw = math.atan2(vy, vx) if speed > 0 else 0.0
-        n = len(x)
-        rows = np.empty((n + 1, 16))
+        rows = np.empty((len(x) + 1, 16))
         # x and ref's x y z yaw side by side, then the target's row (see ``Sample``), in one
         # compiled call (five numpy assignments: this method 6.7-7.0 -> 4.6-5.1 us at three
         # agents, docs/performance.md)
         self._sample_rows(x, ref, tpos, yaw, speed, vz, rows)
-        self._pending = Sample(t, self.ids, rows[:n, :12], rows[:n, 12:], rows[n, :12],
-                               rows=rows)
+        vx_, vref, vtarget = self._views
+        return Sample(t, self.ids, rows[vx_], rows[vref], rows[vtarget], rows=rows)
+
+    def record_stacked(self, t: float, x: NDArray[np.float64], ref: NDArray[np.float64],
+                       layout: EstimateLayout, positions: NDArray[np.float64],
+                       cov6: NDArray[np.float64], truths: NDArray[np.float64]) -> None:
+        """``states``, ``estimates_stacked`` and ``emit`` in one (the fleet's record with
+        its batched estimates): the same sample to the sink."""
+        sample = self._sample(t, x, ref)
+        sample.stacked = (layout, positions, cov6, truths)
+        if not getattr(self.sink, "takes_stacked", False):
+            sample.estimates, sample.stacked = sample.blocks(), None
+        self.sink.sample(sample)
 
     def estimates(self, t: float, observer: str, subjects: Sequence[str],
                   positions: NDArray[np.float64], cov6: NDArray[np.float64],

@@ -87,3 +87,46 @@ def test_the_context_exposes_no_truth(monkeypatch):
         assert r.range_m is None  # no ranging in this scenario
         # only what a modem reports: no true distance or propagation delay
         assert not {"dist_m", "record"} & set(vars(r))
+
+
+@pytest.mark.parametrize("own_points", [False, True])
+def test_a_plan_steers_to_the_assignments_points(own_points):
+    # the paper agent's plan: its own slot as the set-point and the others' as what it plans
+    # for them, the points of the strategy's Assignment; a strategy's own Assignment class
+    # places them itself (here: 1 m east of the circle's), the built-in one as
+    # Assignment.points (the plan computes those compiled: the same bits)
+    import dataclasses
+    import warnings
+
+    import acomms_sim
+    from acomms_sim.agent.formation.base import Assignment
+
+    class Shifted(Assignment):
+        def points(self, centre, radius):
+            return super().points(centre, radius) + np.array([1.0, 0.0, 0.0])
+
+    made = []
+
+    def strategy(known, target, radius, **_):
+        angles = np.array([0.0, 2.0, 4.0])
+        made.append((Shifted if own_points else Assignment)(angles, (0, 1, 2)))
+        return made[-1]
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # (the silences after 1 s)
+        world = build_world(acomms_sim.load_scenario("paper-fig6", ["duration=1"]))
+    fleet = world.fleet
+    agent, ctx = fleet.behaviours[1], fleet.contexts[1]
+    agent.s = dataclasses.replace(agent.s, strategy=strategy, strategy_options={})
+    fleet._tick_t = 0.5
+    agent.plan(ctx, 0.5)
+    tpos, tvel = agent.tracker.estimate(0.5)
+    want = made[0].points(tpos, agent.s.radius)
+    plain = Assignment(np.array([0.0, 2.0, 4.0])).points(tpos, agent.s.radius)
+    assert np.array_equal(want, plain + [1.0, 0.0, 0.0] if own_points else plain)
+    assert np.array_equal(fleet.planner.slot[1], want[1])  # its own, as its set-point
+    assert np.array_equal(agent.plan_slot, want[[0, 2]])  # what it plans for auv1 and auv3
+    assert (agent.plan_vel == tvel).all() and (agent.plan_face == tpos).all()
+    assert (agent.plan_t_rows == 0.5).all() and agent.plan_t == 0.5
+    # by hand: auv1's slot at angle 0 is the radius east of the target's estimate
+    assert want[0].tolist() == [tpos[0] + agent.s.radius + own_points, tpos[1], tpos[2]]

@@ -128,6 +128,31 @@ def test_the_planners_update_at_is_its_update_bit_for_bit():
     assert ref[2, 5] == 0.7 and ref[2, :3].tolist() == [4.0, 4.0, 4.0]
 
 
+def test_plan_slots_are_the_assignments_points_bit_for_bit():
+    # a paper agent's plan in one call: Assignment.points (numpy) for the slots, bit for bit,
+    # and the plan's copies. By hand: agent 0 at angle 0 on a 10 m circle about (1, 2, -5) is
+    # at (11, 2, -5); agent 2 at pi is at (1 - 10, 2 + 10 sin(pi), -5)
+    from acomms_sim.agent.formation.base import Assignment
+
+    rng = np.random.default_rng(6)
+    for n in (3, 7):
+        angles = rng.uniform(-math.pi, math.pi, n)
+        angles[0], angles[2] = 0.0, math.pi
+        centre, vel = np.array([1.0, 2.0, -5.0]), rng.normal(0, 0.5, 3)
+        points = Assignment(angles).points(centre, 10.0)
+        me = 1
+        rows = np.array([i for i in range(n) if i != me], dtype=np.int64)
+        slot, slot_vel, face = (np.full((n - 1, 3), np.nan) for _ in range(3))
+        t_rows, mine = np.full(n - 1, np.nan), np.empty(3)
+        C.plan_slots(angles, centre, 10.0, rows, vel, slot, slot_vel, face, t_rows, 4.5, me,
+                     mine)
+        assert np.array_equal(mine, points[me])
+        assert np.array_equal(slot, points[rows])
+        assert (slot_vel == vel).all() and (face == centre).all() and (t_rows == 4.5).all()
+        assert slot[0].tolist() == [11.0, 2.0, -5.0]
+        assert slot[1].tolist() == [-9.0, 2.0 + 10.0 * math.sin(math.pi), -5.0]
+
+
 @pytest.mark.parametrize("substeps", [None, 2])
 def test_track_and_advance_is_the_planners_update_then_the_plants_step(substeps):
     # one call for the references at t and the step (the fleet's control period): the same

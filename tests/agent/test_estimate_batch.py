@@ -57,6 +57,54 @@ def test_recorded_the_same_without_the_batch(model: str,
     assert batched.equals(single)
 
 
+def test_level_banks_alike_are_predicted_in_one_call(monkeypatch: pytest.MonkeyPatch) -> None:
+    # alike: constant velocity, the same step and noise; level: at the same step. A run
+    # records through both paths (level after a record, not after one agent's plan), and
+    # test_recorded_the_same_without_the_batch has its rows equal either way
+    from acomms_sim.agent.estimation.bank import EstimatorBank
+
+    def bank(q: float = 0.05, model: str = "constant_velocity") -> EstimatorBank:
+        return EstimatorBank("a", ["b"], {"b": (0.0, 0.0, 0.0)}, process_noise=q,
+                             motion_model=model)
+
+    assert EstimatorBank.alike([bank(), bank()])
+    assert not EstimatorBank.alike([bank(), bank(q=0.1)])
+    assert not EstimatorBank.alike([bank(), bank(model="closed_loop")])
+    one, two = bank(), bank()
+    assert EstimatorBank.level([one, two])
+    one.predict_to(0.5)  # 10 steps of 0.05 s
+    assert one._steps == 10 and not EstimatorBank.level([one, two])
+    seen: list[bool] = []
+    level = EstimatorBank.level
+
+    def counted(banks):  # type: ignore[no-untyped-def]
+        seen.append(level(banks))
+        return seen[-1]
+
+    monkeypatch.setattr(EstimatorBank, "level", staticmethod(counted))
+    # the paper agents plan at whole seconds, at a record's tick and before it: every record
+    # finds the banks level (51 a run, 0 to 5 s at 10 Hz)
+    worlds = [_world("constant_velocity", duration=5.0) for _ in range(2)]
+    for w in worlds:
+        w.run()
+    assert worlds[0].fleet._estimate_batch._alike
+    assert len(seen) == 2 * 51 and all(seen)
+    # one bank ahead of the others: the walk, with the same bits as agent by agent
+    for w in worlds:
+        w.fleet.behaviours[1].bank.predict_to(5.3)
+    positions, cov6 = worlds[0].fleet._estimate_batch(5.5)
+    assert seen[-1] is False
+    alone = [b.estimates(5.5) for b in worlds[1].fleet.behaviours]
+    assert np.array_equal(positions, np.concatenate([e[1] for e in alone]))
+    assert np.array_equal(cov6, np.concatenate([e[2] for e in alone]))
+    # level again: one call, the same bits
+    positions, cov6 = worlds[0].fleet._estimate_batch(6.0)
+    assert seen[-1] is True
+    alone = [b.estimates(6.0) for b in worlds[1].fleet.behaviours]
+    assert np.array_equal(positions, np.concatenate([e[1] for e in alone]))
+    assert np.array_equal(cov6, np.concatenate([e[2] for e in alone]))
+
+
 def test_consecutive_views() -> None:
     X, P = np.zeros((5, 12, 1)), np.zeros((5, 12, 12))
     assert _consecutive_views([X[0:2], X[2:5]], [P[0:2], P[2:5]]) == (X, P)

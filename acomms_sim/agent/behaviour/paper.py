@@ -43,6 +43,7 @@ from acomms_sim.agent.control.autopilot import force_to_thrust
 from acomms_sim.agent.control.compiled import (
     closed_loop_call,
     law_constants,
+    plan_slots,
     rows_differ,
     warm_up,
 )
@@ -131,6 +132,7 @@ class PaperAgent(Behaviour):
             initial_states={b: x0[i] for i, b in enumerate(ids)},
             closed_loop_noise=s.closed_loop_noise)
         self.rows = [mission.index(b) for b in self.bank.subjects]
+        self._rows = np.array(self.rows, dtype=np.int64)  # (plan_slots')
         m = len(self.rows)
         # closed loop: what this agent plans for each other agent (slot, velocity, facing)
         self.plan_slot = x0[self.rows, :3].copy()
@@ -189,14 +191,25 @@ class PaperAgent(Behaviour):
         tpos, tvel = self.tracker.estimate(ctx.now)
         result = s.strategy(known, tpos, s.radius, **s.strategy_options)
         self.assignment = result
-        points = result.points(tpos, s.radius)
-        ctx.command_setpoint(points[self.me], tvel, face=tpos)
         # in place: the batched prediction holds views of these (``bind_plans``)
-        self.plan_slot[:] = points[self.rows]
-        self.plan_vel[:] = tvel
-        self.plan_face[:] = tpos
+        angles = result.angles
+        if (type(result) is Assignment and type(angles) is np.ndarray
+                and angles.dtype == np.float64 and angles.shape == (len(self.ids),)):
+            # its points and the plan's copies in one compiled call (the same bits)
+            mine = np.empty(3)
+            plan_slots(angles, tpos, float(s.radius), self._rows, tvel,
+                       self.plan_slot, self.plan_vel, self.plan_face, self.plan_t_rows,
+                       float(t), self.me, mine)
+        else:  # (a strategy's own Assignment, which may place its points otherwise, or angles
+            # of another kind: numpy's form, with its checks)
+            points = result.points(tpos, s.radius)
+            mine = points[self.me]
+            self.plan_slot[:] = points[self.rows]
+            self.plan_vel[:] = tvel
+            self.plan_face[:] = tpos
+            self.plan_t_rows[:] = t
         self.plan_t = t
-        self.plan_t_rows[:] = t
+        ctx.command_setpoint(mine, tvel, face=tpos)
         ctx.record_plan(result)
 
     def bind_plans(self, slot: NDArray[np.float64], vel: NDArray[np.float64],
@@ -455,6 +468,9 @@ class PaperEstimates:
             self._shared = EstimatorBank.bind_together(banks)
         # closed-loop banks are stepped by their predictor, not to the time asked
         self._predicts = any(b.motion_model != "closed_loop" for b in banks)
+        # constant-velocity banks alike (the same step and noise), which one call predicts
+        # together whenever they stand at the same step
+        self._alike = bool(banks) and EstimatorBank.alike(banks)
         if self._shared is not None:
             # the covariances' upper triangles as flat indices into each filter's matrix
             d = self._shared[1].shape[1]
@@ -466,7 +482,12 @@ class PaperEstimates:
             # each bank predicted to t as ``estimates`` does it, neighbours at the same step
             # in one call
             if self._predicts:
-                EstimatorBank.predict_together(self._filled, t, X, P)
+                banks = self._filled
+                if self._alike and EstimatorBank.level(banks):
+                    # what predict_together does then, without its walk over the banks
+                    EstimatorBank._predict_rows(banks, t, X, P)
+                else:
+                    EstimatorBank.predict_together(banks, t, X, P)
             # (``take`` of the flattened matrices: the same values as P[:, rows, cols], in
             # half the time)
             return X[:, :3, 0].copy(), P.reshape(len(P), -1).take(self._cov6_flat, 1)

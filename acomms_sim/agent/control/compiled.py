@@ -19,6 +19,7 @@ kept on the gains) and the kernels, each one call for every agent or filter at o
   period in one call;
 - ``gauss_markov``: a block of the navigation errors' recursion (``navigation.py``);
 - ``sample_rows``: one output period's rows of states.parquet (``recorder.py``);
+- ``plan_slots``: a paper agent's slots from its formation view (``behaviour/paper.py``);
 - ``joseph_update``, ``delayed_update``, ``linear_predict``: the estimators' measurement
   update and the constant-velocity prediction (``estimation/bank.py``).
 
@@ -53,9 +54,9 @@ from acomms_sim.agent.dynamics.rigid_body import polynomial_form
 
 __all__ = ["LawConstants", "advance_plant", "closed_loop_call", "closed_loop_predict",
            "delayed_update", "entry", "gauss_markov", "joseph_update", "kernel_args",
-           "law_constants", "linear_predict", "moving_setpoints", "patterns", "plant_step",
-           "planner_references", "predict_closed_loop", "rows_differ", "sample_rows",
-           "track_and_advance", "warm_up"]
+           "law_constants", "linear_predict", "moving_setpoints", "patterns", "plan_slots",
+           "plant_step", "planner_references", "predict_closed_loop", "rows_differ",
+           "sample_rows", "track_and_advance", "warm_up"]
 
 _F64 = NDArray[np.float64]
 
@@ -425,6 +426,33 @@ def planner_references(ref: _F64, slot: _F64, vel: _F64, face: _F64, t: float, t
         lead[i] = t - t0[i, 0]
     moving_setpoints(ref, slot, vel, face, lead, x[:, 5])
 
+
+
+@_jit
+def plan_slots(angles: _F64, centre: _F64, radius: float, rows: NDArray[np.int64],
+               vel: _F64, slot: _F64, slot_vel: _F64, face: _F64, t_rows: _F64, t: float,
+               me: int, me_point: _F64) -> None:
+    """A paper agent's plan from its formation view (``behaviour.paper.PaperAgent.plan``, one
+    call instead of seven numpy calls): the slots as world points, each ``centre + radius
+    (cos a, sin a)`` at the centre's depth for the angles ``angles`` (n,) (what
+    ``formation.base.Assignment.points`` computes, the same operations in the same order:
+    numpy's ``cos`` and ``sin`` of float64 are the C library's, as numba's), its own
+    (agent ``me``) into ``me_point`` (3,), and for each other agent ``rows[i]`` its slot,
+    the velocity ``vel`` (3,), the point faced (``centre``) and ``t`` into row i of
+    ``slot``, ``slot_vel``, ``face`` and ``t_rows`` (what it plans for the others)."""
+    for i in range(rows.shape[0]):
+        a = angles[rows[i]]
+        slot[i, 0] = centre[0] + radius * math.cos(a)
+        slot[i, 1] = centre[1] + radius * math.sin(a)
+        slot[i, 2] = centre[2]
+        for c in range(3):
+            slot_vel[i, c] = vel[c]
+            face[i, c] = centre[c]
+        t_rows[i] = t
+    a = angles[me]
+    me_point[0] = centre[0] + radius * math.cos(a)
+    me_point[1] = centre[1] + radius * math.sin(a)
+    me_point[2] = centre[2]
 
 @_jit
 def linear_predict(X: _F64, P: _F64, F: _F64, Q: _F64) -> None:
@@ -1588,6 +1616,9 @@ def warm_up(c: LawConstants) -> None:
                        np.zeros((2, 1)), lead, x.copy())
     gauss_markov(np.zeros((2, 3)), np.zeros((1, 2, 3)), 0.5, 0.5, np.empty((1, 2, 3)))
     sample_rows(x, x, np.zeros(3), 0.0, 0.0, 0.0, np.empty((3, 16)))
+    plan_slots(np.zeros(2), np.zeros(3), 1.0, np.zeros(1, dtype=np.int64), np.zeros(3),
+               np.empty((1, 3)), np.empty((1, 3)), np.empty((1, 3)), np.empty(1), 0.0, 0,
+               np.empty(3))
     joseph_update(np.zeros((2, 1)), np.eye(2), np.zeros(1), np.ones((1, 2)), np.eye(1))
     linear_predict(np.zeros((2, 6, 1)), np.zeros((2, 6, 6)), np.eye(6), np.eye(6))
     rows_differ(np.zeros((2, 3), dtype=np.int64), np.zeros((2, 3), dtype=np.int64),

@@ -197,6 +197,24 @@ class EstimatorBank:
         return X, P
 
     @staticmethod
+    def alike(banks: Sequence[EstimatorBank]) -> bool:
+        """Whether ``banks`` are all constant-velocity banks of the same step and noise (no
+        plug-in model): ``predict_together`` predicts them in one call when they are
+        ``level``."""
+        first = banks[0]
+        return all(b.motion_model == "constant_velocity" and b.model is None
+                   and b.dt == first.dt and b.q == first.q for b in banks)
+
+    @staticmethod
+    def level(banks: Sequence[EstimatorBank]) -> bool:
+        """Whether ``banks`` all stand at the same step."""
+        steps = banks[0]._steps
+        for b in banks:
+            if b._steps != steps:
+                return False
+        return True
+
+    @staticmethod
     def predict_together(banks: Sequence[EstimatorBank], t: float, X: NDArray[np.float64],
                          P: NDArray[np.float64]) -> None:
         """``predict_to(t)`` of every bank in ``banks``, which are consecutive views of ``X``
