@@ -152,6 +152,7 @@ class Fleet:
         kinds = list(dict.fromkeys(type(b) for b in self.behaviours))
         if len(kinds) == 1:
             self._estimate_batch = kinds[0].batch_estimates(self.behaviours)
+        self._batch_stacked = getattr(self._estimate_batch, "stacked", None)
         if self._estimate_batch is not None:
             subjects = self._estimate_batch.subjects
             self._batch_rows = self._rows_of([s for ss in subjects for s in ss])
@@ -287,9 +288,14 @@ class Fleet:
         recorder = self.recorder
         batch = self._estimate_batch
         if batch is not None:
-            positions, cov6 = batch(t)
+            stacked = self._batch_stacked
+            if stacked is not None:  # the estimates and the truths gathered at once
+                positions, cov6, truths = stacked(t, x, self._batch_rows)
+            else:
+                positions, cov6 = batch(t)
+                truths = x[:, :3].take(self._batch_rows, 0)
             recorder.record_stacked(t, x, self.planner.ref, self._batch_layout, positions,
-                                    cov6, x[:, :3].take(self._batch_rows, 0))
+                                    cov6, truths)
             return
         recorder.states(t, x, self.planner.ref)
         for b, a in zip(self.behaviours, self.ids, strict=True):

@@ -43,6 +43,15 @@ def test_batch_is_each_agents_estimates(model: str) -> None:
     P = w.fleet.behaviours[0].bank.P[0]
     np.testing.assert_array_equal(cov6[0], [P[0, 0], P[1, 1], P[2, 2], P[0, 1], P[0, 2],
                                             P[1, 2]])
+    # stacked: the same two, gathered in one call with the subjects' true positions (auv2
+    # and auv3 are agents 1 and 2: rows 1 and 2 of the states)
+    x = w.fleet.plant.x
+    rows = w.fleet._batch_rows
+    assert rows.tolist() == [1, 2, 0, 2, 0, 1]
+    p2, c2, truths = batch.stacked(t, x, rows)
+    np.testing.assert_array_equal(p2, positions)
+    np.testing.assert_array_equal(c2, cov6)
+    np.testing.assert_array_equal(truths, x[[1, 2, 0, 2, 0, 1], :3])
 
 
 @pytest.mark.parametrize("model", ["closed_loop", "constant_velocity"])

@@ -411,7 +411,9 @@ class EstimateBatch(Protocol):
     ``subjects``: per agent, in agent order, the agents it estimates (its ``estimates``'
     first item, fixed for the run). Called with ``t``, it returns what each agent's
     ``estimates(t)`` would, stacked in that order: the positions (M, 3) and the position
-    covariances (M, 6: xx yy zz xy xz yz), M the total number of subjects.
+    covariances (M, 6: xx yy zz xy xz yz), M the total number of subjects. It may also have
+    ``stacked(t, x, rows)``, returning those two and the subjects' true positions
+    ``x[rows, :3]`` (M, 3) at once (what the fleet's record calls, if it is there).
     """
 
     subjects: list[list[str]]

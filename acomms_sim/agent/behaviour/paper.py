@@ -42,6 +42,7 @@ from acomms_sim.agent.behaviour.base import (
 from acomms_sim.agent.control.autopilot import force_to_thrust
 from acomms_sim.agent.control.compiled import (
     closed_loop_call,
+    gather_estimates,
     law_constants,
     plan_slots,
     rows_differ,
@@ -478,16 +479,7 @@ class PaperEstimates:
 
     def __call__(self, t: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         if self._shared is not None:
-            X, P = self._shared
-            # each bank predicted to t as ``estimates`` does it, neighbours at the same step
-            # in one call
-            if self._predicts:
-                banks = self._filled
-                if self._alike and EstimatorBank.level(banks):
-                    # what predict_together does then, without its walk over the banks
-                    EstimatorBank._predict_rows(banks, t, X, P)
-                else:
-                    EstimatorBank.predict_together(banks, t, X, P)
+            X, P = self._predicted(t)
             # (``take`` of the flattened matrices: the same values as P[:, rows, cols], in
             # half the time)
             return X[:, :3, 0].copy(), P.reshape(len(P), -1).take(self._cov6_flat, 1)
@@ -495,6 +487,35 @@ class PaperEstimates:
             bank.predict_to(t)
         return (np.concatenate([b.X[:, :3, 0] for b in self.banks]),
                 np.concatenate([b.P[:, _COV6_ROWS, _COV6_COLS] for b in self.banks]))
+
+
+    def stacked(self, t: float, x: NDArray[np.float64], rows: NDArray[np.intp]
+                ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """What ``self(t)`` returns and the subjects' true positions ``x[rows, :3]`` (the
+        vehicles' states ``x`` (n, 12), ``rows`` the subject of each row), gathered in one
+        compiled call (``compiled.gather_estimates``: the fleet's record; in a whole run each
+        numpy call costs several times what it does alone, docs/performance.md, ninth pass)."""
+        if self._shared is None:
+            positions, cov6 = self(t)
+            return positions, cov6, x[:, :3].take(rows, 0)
+        X, P = self._predicted(t)
+        m = len(X)
+        positions, cov6, truths = np.empty((m, 3)), np.empty((m, 6)), np.empty((m, 3))
+        gather_estimates(X, P, x, rows, positions, cov6, truths)
+        return positions, cov6, truths
+
+    def _predicted(self, t: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The shared arrays, each bank predicted to t as ``estimates`` does it (neighbours
+        at the same step in one call)."""
+        X, P = self._shared  # type: ignore[misc]
+        if self._predicts:
+            banks = self._filled
+            if self._alike and EstimatorBank.level(banks):
+                # what predict_together does then, without its walk over the banks
+                EstimatorBank._predict_rows(banks, t, X, P)
+            else:
+                EstimatorBank.predict_together(banks, t, X, P)
+        return X, P
 
 
 def _consecutive_views(xs: list[NDArray[np.float64]], ps: list[NDArray[np.float64]]

@@ -20,6 +20,7 @@ kept on the gains) and the kernels, each one call for every agent or filter at o
 - ``gauss_markov``: a block of the navigation errors' recursion (``navigation.py``);
 - ``sample_rows``: one output period's rows of states.parquet (``recorder.py``);
 - ``plan_slots``: a paper agent's slots from its formation view (``behaviour/paper.py``);
+- ``gather_estimates``: a record's stacked estimates and truths (``behaviour/paper.py``);
 - ``joseph_update``, ``delayed_update``, ``linear_predict``: the estimators' measurement
   update and the constant-velocity prediction (``estimation/bank.py``).
 
@@ -53,8 +54,9 @@ from acomms_sim.agent.dynamics.params import VehicleParams
 from acomms_sim.agent.dynamics.rigid_body import polynomial_form
 
 __all__ = ["LawConstants", "advance_plant", "closed_loop_call", "closed_loop_predict",
-           "delayed_update", "entry", "gauss_markov", "joseph_update", "kernel_args",
-           "law_constants", "linear_predict", "moving_setpoints", "patterns", "plan_slots",
+           "delayed_update", "entry", "gather_estimates", "gauss_markov", "joseph_update",
+           "kernel_args", "law_constants", "linear_predict", "moving_setpoints", "patterns",
+           "plan_slots",
            "plant_step", "planner_references", "predict_closed_loop", "rows_differ",
            "sample_rows", "track_and_advance", "warm_up"]
 
@@ -454,6 +456,27 @@ def plan_slots(angles: _F64, centre: _F64, radius: float, rows: NDArray[np.int64
     me_point[1] = centre[1] + radius * math.sin(a)
     me_point[2] = centre[2]
 
+
+@_jit
+def gather_estimates(X: _F64, P: _F64, x: _F64, rows: NDArray[np.intp], positions: _F64,
+                     cov6: _F64, truths: _F64) -> None:
+    """A record's stacked estimates in one call (``behaviour.paper.PaperEstimates.stacked``,
+    where three numpy calls did it): each filter's position ``X[i, :3, 0]`` into
+    ``positions`` (M, 3), its position covariance's upper triangle (xx yy zz xy xz yz) into
+    ``cov6`` (M, 6), and its subject's true position ``x[rows[i], :3]`` into ``truths``.
+    Copies only: the same bits."""
+    for i in range(X.shape[0]):
+        r = rows[i]
+        for c in range(3):
+            positions[i, c] = X[i, c, 0]
+            truths[i, c] = x[r, c]
+        cov6[i, 0] = P[i, 0, 0]
+        cov6[i, 1] = P[i, 1, 1]
+        cov6[i, 2] = P[i, 2, 2]
+        cov6[i, 3] = P[i, 0, 1]
+        cov6[i, 4] = P[i, 0, 2]
+        cov6[i, 5] = P[i, 1, 2]
+
 @_jit
 def linear_predict(X: _F64, P: _F64, F: _F64, Q: _F64) -> None:
     """``x = F x``, ``P = F P F' + Q`` for every filter of a bank in place: ``X`` (m, d, 1),
@@ -674,7 +697,6 @@ def advance_plant(x: _F64, ref: _F64, ff_in: _F64, use_ff: bool, offset: _F64,
     _integrate(x, b, k1, h, substeps, rk4, x_out, term_weight, term_row, gathers, f)
 
 
-
 @_jit
 def track_and_advance(x: _F64, ref: _F64, slot: _F64, vel: _F64, face: _F64, t: float,
                       t0: _F64, lead: _F64, offset: _F64, dt: float, substeps: int, rk4: bool,
@@ -690,6 +712,7 @@ def track_and_advance(x: _F64, ref: _F64, slot: _F64, vel: _F64, face: _F64, t: 
     advance_plant(x, ref, no_ff, False, offset, True, dt, substeps, rk4, x_out, thrust_out,
                   split, ff_map, drag, allocation, minv, term_weight, term_row, gathers, rate,
                   limits)
+
 
 @_jit
 def _integrate(x: _F64, b: _F64, k1: _F64, h: float, substeps: int, rk4: bool, x_out: _F64,
@@ -1616,6 +1639,9 @@ def warm_up(c: LawConstants) -> None:
                        np.zeros((2, 1)), lead, x.copy())
     gauss_markov(np.zeros((2, 3)), np.zeros((1, 2, 3)), 0.5, 0.5, np.empty((1, 2, 3)))
     sample_rows(x, x, np.zeros(3), 0.0, 0.0, 0.0, np.empty((3, 16)))
+    for d in (6, 12):
+        gather_estimates(np.zeros((1, d, 1)), np.zeros((1, d, d)), x, np.zeros(1, dtype=np.intp),
+                         np.empty((1, 3)), np.empty((1, 6)), np.empty((1, 3)))
     plan_slots(np.zeros(2), np.zeros(3), 1.0, np.zeros(1, dtype=np.int64), np.zeros(3),
                np.empty((1, 3)), np.empty((1, 3)), np.empty((1, 3)), np.empty(1), 0.0, 0,
                np.empty(3))
