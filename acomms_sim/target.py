@@ -60,6 +60,11 @@ class Arc:
 
     def at(self, t: float) -> tuple[Vec, Vec, float]:
         """Position, velocity and heading ``t`` seconds into the arc."""
+        px, py, pz, vx, vy, vz, h = self.floats_at(t)
+        return np.array([px, py, pz]), np.array([vx, vy, vz]), h
+
+    def floats_at(self, t: float) -> tuple[float, float, float, float, float, float, float]:
+        """``at(t)`` as floats: x, y, z, vx, vy, vz and the heading."""
         h = self.h0 + self.w * t
         if abs(self.w) < 1e-12:
             dx, dy = self.v * t * math.sin(self.h0), self.v * t * math.cos(self.h0)
@@ -67,9 +72,8 @@ class Arc:
             r = self.v / self.w
             dx = r * (math.cos(self.h0) - math.cos(h))
             dy = r * (math.sin(h) - math.sin(self.h0))
-        pos = np.array([self.p0[0] + dx, self.p0[1] + dy, self.p0[2] + self.vz * t])
-        vel = np.array([self.v * math.sin(h), self.v * math.cos(h), self.vz])
-        return pos, vel, h
+        return (self.p0[0] + dx, self.p0[1] + dy, self.p0[2] + self.vz * t,
+                self.v * math.sin(h), self.v * math.cos(h), self.vz, h)
 
 
 @dataclass(frozen=True)
@@ -84,18 +88,23 @@ class Piecewise:
         object.__setattr__(self, "_t0s", tuple(a.t0 for a in self.arcs))
 
     def state(self, t: float) -> tuple[Vec, Vec]:
+        px, py, pz, vx, vy, vz = self.state_floats(t)
+        return np.array([px, py, pz]), np.array([vx, vy, vz])
+
+    def state_floats(self, t: float) -> tuple[float, float, float, float, float, float]:
+        """``state(t)`` as floats, x y z then the velocity (what the recorder reads at every
+        output period, without the two arrays)."""
         if not self.arcs or t <= 0.0:
             if self.arcs and t >= 0.0:
-                pos, vel, _ = self.arcs[0].at(0.0)
-                return pos, vel
-            return np.array(self.start, dtype=float), np.zeros(3)
+                return self.arcs[0].floats_at(0.0)[:6]
+            x, y, z = (float(v) for v in self.start)
+            return x, y, z, 0.0, 0.0, 0.0
         i = bisect.bisect_right(self._t0s, t) - 1  # (np.searchsorted(side="right"))
         arc = self.arcs[i]
         if t > arc.t0 + arc.duration:  # after the last arc: hold still
-            pos, _, _ = arc.at(arc.duration)
-            return pos, np.zeros(3)
-        pos, vel, _ = arc.at(t - arc.t0)
-        return pos, vel
+            x, y, z = arc.floats_at(arc.duration)[:3]
+            return x, y, z, 0.0, 0.0, 0.0
+        return arc.floats_at(t - arc.t0)[:6]
 
 
 def segments_path(start: tuple[float, float, float],

@@ -109,7 +109,11 @@ class EstimateLayout:
 
 
 class RecordSink(Protocol):
-    """Where a recorder's samples and formation agreements go."""
+    """Where a recorder's samples and formation agreements go.
+
+    A sink may also have ``sample_parts(t, rows, stacked)``: a sample with stacked estimates
+    given as its parts (``Sample.t``, ``rows`` and ``stacked``), which the recorder then calls
+    instead of making the ``Sample`` (``trace.tables.TableSink``'s)."""
 
     def sample(self, s: Sample) -> None: ...
 
@@ -201,6 +205,7 @@ class Recorder:
         from acomms_sim.agent.control.compiled import sample_rows
 
         self._sample_rows = sample_rows
+        self._target_floats = getattr(target, "state_floats", None)
 
     def states(self, t: float, x: NDArray[np.float64], ref: NDArray[np.float64]) -> None:
         """Begin the sample at ``t``: the true states ``x`` (n, 12), the set-points ``ref``
@@ -208,28 +213,45 @@ class Recorder:
         self._pending = self._sample(t, x, ref)
 
     def _sample(self, t: float, x: NDArray[np.float64], ref: NDArray[np.float64]) -> Sample:
-        tpos, tvel = self.target.state(t)
-        vx, vy, vz = tvel.tolist()
+        rows = self._rows(t, x, ref)
+        vx_, vref, vtarget = self._views
+        return Sample(t, self.ids, rows[vx_], rows[vref], rows[vtarget], rows=rows)
+
+    def _rows(self, t: float, x: NDArray[np.float64], ref: NDArray[np.float64]
+              ) -> NDArray[np.float64]:
+        """The sample's rows (``Sample.rows``)."""
+        floats = self._target_floats
+        if floats is not None:  # (the same floats, without the arrays of ``state``)
+            px, py, pz, vx, vy, vz = floats(t)
+        else:
+            tpos, tvel = self.target.state(t)
+            px, py, pz = tpos.tolist()
+            vx, vy, vz = tvel.tolist()
         speed = math.hypot(vx, vy)
         yaw = math.atan2(vy, vx) if speed > 0 else 0.0
         rows = np.empty((len(x) + 1, 16))
         # x and ref's x y z yaw side by side, then the target's row (see ``Sample``), in one
         # compiled call (five numpy assignments: this method 6.7-7.0 -> 4.6-5.1 us at three
         # agents, docs/performance.md)
-        self._sample_rows(x, ref, tpos, yaw, speed, vz, rows)
-        vx_, vref, vtarget = self._views
-        return Sample(t, self.ids, rows[vx_], rows[vref], rows[vtarget], rows=rows)
+        self._sample_rows(x, ref, px, py, pz, yaw, speed, vz, rows)
+        return rows
 
     def record_stacked(self, t: float, x: NDArray[np.float64], ref: NDArray[np.float64],
                        layout: EstimateLayout, positions: NDArray[np.float64],
                        cov6: NDArray[np.float64], truths: NDArray[np.float64]) -> None:
         """``states``, ``estimates_stacked`` and ``emit`` in one (the fleet's record with
-        its batched estimates): the same sample to the sink."""
+        its batched estimates): the same sample to the sink, or its parts to a sink that
+        takes them (``sample_parts``, see ``RecordSink``)."""
+        sink = self.sink
+        parts = getattr(sink, "sample_parts", None)
+        if parts is not None:
+            parts(t, self._rows(t, x, ref), (layout, positions, cov6, truths))
+            return
         sample = self._sample(t, x, ref)
         sample.stacked = (layout, positions, cov6, truths)
-        if not getattr(self.sink, "takes_stacked", False):
+        if not getattr(sink, "takes_stacked", False):
             sample.estimates, sample.stacked = sample.blocks(), None
-        self.sink.sample(sample)
+        sink.sample(sample)
 
     def estimates(self, t: float, observer: str, subjects: Sequence[str],
                   positions: NDArray[np.float64], cov6: NDArray[np.float64],

@@ -34,7 +34,7 @@ from acomms_sim.world import interrupts_deferred
 if TYPE_CHECKING:
     import pyarrow.parquet as pq
 
-    from acomms_sim.agent.recorder import Sample
+    from acomms_sim.agent.recorder import EstimateBlock, Sample
 
 __all__ = ["ESTIMATE_COLUMNS", "STATE_COLUMNS", "TableSink", "estimate_frame", "stacked_frame",
            "system_memory_pool"]
@@ -289,29 +289,37 @@ class TableSink:
 
     # -- what the fleet calls --------------------------------------------------------------
     def sample(self, s: Sample) -> None:
+        # the state rows only (not the sample, which holds the estimates too); a recorder's
+        # sample has them as one array of its own
+        rows = s.rows
+        if rows is None:
+            n = len(s.ids)
+            rows = np.empty((n + 1, 16))
+            rows[:n, :12] = s.x
+            rows[:n, 12:] = s.ref
+            rows[n, :12] = s.target
+            rows[n, 12:] = np.nan
+        self.sample_parts(s.t, rows, s.stacked, s.estimates)
+
+    def sample_parts(self, t: float, rows: NDArray[np.float64],
+                     stacked: tuple[Any, ...] | None,
+                     estimates: Sequence[EstimateBlock] = ()) -> None:
+        """``sample`` of a sample given as its parts: ``rows`` (``Sample.rows``), ``stacked``
+        and ``estimates`` (what ``agent.recorder.Recorder.record_stacked`` calls, without
+        making the ``Sample``)."""
         with interrupts_deferred():
             # the newest sample stays gathered: the static rows at the end may sort among it
             if (len(self._samples) + 1) * (len(self._perm)) > self.group_rows:
                 with system_memory_pool():
                     self._write_states(self._samples)
                 self._samples = []
-            # the state rows only (not the sample, which holds the estimates too); a
-            # recorder's sample has them as one array of its own
-            rows = s.rows
-            if rows is None:
-                n = len(s.ids)
-                rows = np.empty((n + 1, 16))
-                rows[:n, :12] = s.x
-                rows[:n, 12:] = s.ref
-                rows[n, :12] = s.target
-                rows[n, 12:] = np.nan
-            self._samples.append((s.t, rows))
-            if s.stacked is not None and s.stacked[0].rows:
-                self._stacked.append((s.t, *s.stacked))
-                self._block_rows += s.stacked[0].rows
-            for block in s.estimates:
+            self._samples.append((t, rows))
+            if stacked is not None and stacked[0].rows:
+                self._stacked.append((t, *stacked))
+                self._block_rows += stacked[0].rows
+            for block in estimates:
                 if len(block[1]):
-                    self._blocks.append((s.t, *block))
+                    self._blocks.append((t, *block))
                     self._block_rows += len(block[1])
             if self._block_rows >= self.group_rows:
                 with system_memory_pool():

@@ -59,9 +59,26 @@ def test_recorded_the_same_without_the_batch(model: str,
                                              monkeypatch: pytest.MonkeyPatch) -> None:
     s = acomms_sim.load_scenario("paper-fig5", overrides=[
         f"estimation.motion_model={model}", "duration=20"])
+    from acomms_sim.trace.tables import TableSink
+
+    calls = {"sample": 0, "sample_parts": 0}
+
+    def counting(name: str):  # type: ignore[no-untyped-def]
+        method = getattr(TableSink, name)
+
+        def counted(self, *a):  # type: ignore[no-untyped-def]
+            calls[name] += 1
+            return method(self, *a)
+        return counted
+
+    for name in calls:
+        monkeypatch.setattr(TableSink, name, counting(name))
     batched = acomms_sim.run(s).estimates()
+    # batched: the recorder hands the table sink each sample's parts, without a Sample
+    assert calls == {"sample": 0, "sample_parts": 201}
     monkeypatch.setattr(PaperAgent, "batch_estimates", classmethod(lambda cls, agents: None))
     single = acomms_sim.run(s).estimates()
+    assert calls == {"sample": 201, "sample_parts": 402}  # (sample calls sample_parts)
     assert len(batched) == 20 * 10 * 6 + 6  # 10 Hz from 0 to 20 s, 3 observers x 2 subjects
     assert batched.equals(single)
 

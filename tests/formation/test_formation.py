@@ -79,6 +79,23 @@ def test_waypoints_and_still():
     assert Still((1.0, 2.0, 3.0)).state(5.0)[0] == pytest.approx([1, 2, 3])
 
 
+def test_a_paths_floats_are_its_state():
+    # state_floats(t) (the recorder's) is state(t) as floats: the same numbers, before,
+    # along and after the path, on each kind of path; by hand at 5 s into the first
+    # segment (1 m/s east from the origin): (5, 0, -10) moving (1, 0, 0)
+    kw = dict(mean_speed=1.0, max_speed=2.0, max_turn_rate_deg_s=10.0, reversion_s=20.0)
+    paths = [segments_path((0.0, 0.0, -10.0), [(10, 1.0, 90.0, 0.0), (10, 1.0, None, 9.0)]),
+             waypoints_path((0.0, 0.0, -10.0), [(30.0, 40.0, -12.0)], 2.0),
+             random_path((1.0, 2.0, -10.0), 50.0, np.random.default_rng(3), **kw)]
+    for path in paths:
+        for t in (-1.0, 0.0, 0.05, 5.0, 10.0, 12.3, 25.0, 49.95, 50.0, 400.0):
+            p, v = path.state(t)
+            assert list(path.state_floats(t)) == [*p.tolist(), *v.tolist()]
+    x, y, z, vx, vy, vz = paths[0].state_floats(5.0)
+    assert (z, vz) == (-10.0, 0.0)
+    assert [x, y, vx, vy] == pytest.approx([5.0, 0.0, 1.0, 0.0], abs=1e-12)
+
+
 def test_random_path_bounded_and_seeded():
     kw = dict(mean_speed=1.0, max_speed=2.0, max_turn_rate_deg_s=10.0, reversion_s=20.0)
     a = random_path((0.0, 0.0, -10.0), 500.0, np.random.default_rng(1), **kw)

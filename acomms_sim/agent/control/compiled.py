@@ -631,12 +631,12 @@ def gauss_markov(e0: _F64, draws: _F64, a: float, b: float, out: _F64) -> None:
 
 
 @_jit
-def sample_rows(x: _F64, ref: _F64, tpos: _F64, yaw: float, speed: float, vz: float,
-                out: _F64) -> None:
+def sample_rows(x: _F64, ref: _F64, tx: float, ty: float, tz: float, yaw: float,
+                speed: float, vz: float, out: _F64) -> None:
     """One sample's rows of states.parquet into ``out`` (n + 1, 16) (``recorder.Recorder.states``,
     one call instead of five numpy assignments): each vehicle's state ``x`` (n, 12) and its
     set-point's x y z yaw (columns 0, 1, 2 and 5 of ``ref`` (n, 12)), then the target's state
-    row (position ``tpos``, ``yaw``, ``speed`` as u, ``vz`` as w, the rest 0) with a NaN
+    row (position ``tx ty tz``, ``yaw``, ``speed`` as u, ``vz`` as w, the rest 0) with a NaN
     set-point. Copies only: the same bits as the assignments."""
     n = x.shape[0]
     for i in range(n):
@@ -648,7 +648,7 @@ def sample_rows(x: _F64, ref: _F64, tpos: _F64, yaw: float, speed: float, vz: fl
         out[i, 15] = ref[i, 5]
     for j in range(16):
         out[n, j] = 0.0
-    out[n, 0], out[n, 1], out[n, 2] = tpos[0], tpos[1], tpos[2]
+    out[n, 0], out[n, 1], out[n, 2] = tx, ty, tz
     out[n, 5], out[n, 6], out[n, 8] = yaw, speed, vz
     for j in range(12, 16):
         out[n, j] = math.nan
@@ -1638,7 +1638,7 @@ def warm_up(c: LawConstants) -> None:
     planner_references(x, np.zeros((2, 3)), np.zeros((2, 3)), np.ones((2, 3)), 0.0,
                        np.zeros((2, 1)), lead, x.copy())
     gauss_markov(np.zeros((2, 3)), np.zeros((1, 2, 3)), 0.5, 0.5, np.empty((1, 2, 3)))
-    sample_rows(x, x, np.zeros(3), 0.0, 0.0, 0.0, np.empty((3, 16)))
+    sample_rows(x, x, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, np.empty((3, 16)))
     for d in (6, 12):
         gather_estimates(np.zeros((1, d, 1)), np.zeros((1, d, d)), x, np.zeros(1, dtype=np.intp),
                          np.empty((1, 3)), np.empty((1, 6)), np.empty((1, 3)))
