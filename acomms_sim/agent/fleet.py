@@ -270,7 +270,7 @@ class Fleet:
     def _ping(self, t: float) -> None:
         x, err = self.plant.x, self.navigation.err
         relative = self.pinger.relative(t, x[:, :3])
-        world = (x[:, :3] + err) + np.array(relative)  # each at its navigated position
+        world = (x[:, :3] + err) + relative  # each at its navigated position
         for i, (rel, pos) in enumerate(zip(relative, world, strict=True)):
             self.behaviours[i].on_target_fix(self.contexts[i], TargetFix(t, rel, pos))
 

@@ -5,8 +5,8 @@ Gaussian noise of ``sensing.pinger_noise_m`` per axis, from the ``pinger`` strea
 ``TargetTracker`` (agent side: a constant-velocity Kalman filter, filterpy ``KalmanFilter``,
 acceleration noise ``estimation.target_process_noise``, fed with the fixes at the agent's
 navigated position; its prediction and update are filterpy's arithmetic compiled,
-``control.compiled.linear_predict`` and ``joseph_update``, in place). Not here: the target's
-motion (``acomms_sim.target``).
+``control.compiled.linear_predict``, and ``track_fix`` for a fix, in place). Not here: the
+target's motion (``acomms_sim.target``).
 """
 
 from __future__ import annotations
@@ -34,14 +34,13 @@ class Pinger:
     def __init__(self, target: TargetPath, noise_m: float, rng: np.random.Generator) -> None:
         self.target, self.noise_m, self.rng = target, noise_m, rng
 
-    def relative(self, t: float, true_positions: NDArray[np.float64]
-                 ) -> list[NDArray[np.float64]]:
-        """Each vehicle's fix at ``t``: the target relative to its true position (rows of
-        ``true_positions`` (n, 3)), noisy; drawn in agent order."""
+    def relative(self, t: float, true_positions: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Each vehicle's fix at ``t``, a row each (n, 3): the target relative to its true
+        position (rows of ``true_positions`` (n, 3)), noisy; drawn in agent order."""
         tpos, _ = self.target.state(t)
         # one draw of (n, 3): the same numbers, in the same order, as n draws of 3
         noise = self.rng.normal(0.0, self.noise_m, (len(true_positions), 3))
-        return list((tpos - true_positions) + noise)
+        return (tpos - true_positions) + noise
 
 
 class TargetTracker:
@@ -75,34 +74,46 @@ class TargetTracker:
         self.q = process_noise
         self._fq = {} if fq_cache is None else fq_cache
         # compiled (imported here: importing the agent package should not load numba)
-        from acomms_sim.agent.control.compiled import joseph_update, linear_predict
+        from acomms_sim.agent.control.compiled import linear_predict, track_fix
 
-        self._joseph, self._linear_predict = joseph_update, linear_predict
+        self._fix, self._linear_predict = track_fix, linear_predict
+        self._still = (np.zeros((6, 6)), np.zeros((6, 6)))  # (track_fix's F, Q: unused)
         # the filter as a bank of one, for linear_predict (views: the predictions and the
         # updates work in place, so kf.x and kf.P stay these arrays)
         self._X, self._P = kf.x[None], kf.P[None]
+
+    def _fq_of(self, dt: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        key = round(dt, 9)
+        fq = self._fq.get(key)
+        if fq is None:
+            fq = self._fq[key] = constant_velocity_FQ(dt, self.q)
+        return fq
 
     def predict_to(self, t: float) -> None:
         """Predict the track to ``t`` (nothing if it is there already)."""
         dt = t - self.t
         if dt > 0:
-            key = round(dt, 9)
-            fq = self._fq.get(key)
-            if fq is None:
-                fq = self._fq[key] = constant_velocity_FQ(dt, self.q)
+            F, Q = self._fq_of(dt)
             # filterpy's KalmanFilter.predict arithmetic (``x = F x``, ``P = F P F' + Q``, its
             # alpha 1), compiled, in place: 6.2 -> 2.1 us a prediction (docs/performance.md,
             # ninth pass)
-            self._linear_predict(self._X, self._P, fq[0], fq[1])
+            self._linear_predict(self._X, self._P, F, Q)
             self.t = t
 
     def update(self, t: float, position: NDArray[np.float64]) -> None:
-        """Fuse a fix of the target's world position (3,) taken at ``t``."""
-        self.predict_to(t)
-        # filterpy's KalmanFilter.update arithmetic (Joseph form), compiled, in place
+        """Fuse a fix of the target's world position (3,) taken at ``t``: ``predict_to(t)``,
+        then filterpy's ``KalmanFilter.update`` arithmetic (Joseph form), in one compiled
+        call, in place."""
         kf = self.kf
-        z = np.asarray(position, dtype=np.float64)
-        self._joseph(kf.x, kf.P, z - kf.x[:3, 0], kf.H, kf.R)
+        z = np.ascontiguousarray(position, dtype=np.float64)
+        dt = t - self.t
+        if dt > 0:
+            F, Q = self._fq_of(dt)
+            self._fix(self._X, self._P, F, Q, True, z, kf.H, kf.R)
+            self.t = t
+        else:
+            F, Q = self._still
+            self._fix(self._X, self._P, F, Q, False, z, kf.H, kf.R)
 
     def estimate(self, t: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """The target's position and velocity at ``t`` (predicted there)."""

@@ -55,3 +55,28 @@ def test_fixes_and_predictions_are_filterpys_predict_and_update():
     pos, vel = tr.estimate(t)
     # it has found the target's velocity, 0.4 m/s east and 0.1 north (fixes with 2 cm noise)
     np.testing.assert_allclose(vel, [0.4, 0.1, 0.0], atol=0.02)
+
+
+def test_a_fix_is_the_prediction_then_the_joseph_update_bit_for_bit():
+    # track_fix (one call) against linear_predict then joseph_update with z - x[:3]
+    from acomms_sim.agent.control.compiled import joseph_update, linear_predict, track_fix
+
+    rng = np.random.default_rng(2)
+    H = np.hstack([np.eye(3), np.zeros((3, 3))])
+    R = np.eye(3) * 0.13
+    F, Q = constant_velocity_FQ(0.7, 0.05)
+    X = rng.normal(size=(1, 6, 1))
+    A = rng.normal(size=(6, 6))
+    P = (A @ A.T + np.eye(6))[None]
+    z = rng.normal(size=3)
+    for predict in (True, False):
+        X1, P1, X2, P2 = X.copy(), P.copy(), X.copy(), P.copy()
+        track_fix(X1, P1, F, Q, predict, z, H, R)
+        if predict:
+            linear_predict(X2, P2, F, Q)
+        joseph_update(X2[0], P2[0], z - X2[0, :3, 0], H, R)
+        assert np.array_equal(X1, X2) and np.array_equal(P1, P2)
+    # a fix exactly where the filter is leaves the state where it is
+    X3, P3 = X.copy(), P.copy()
+    track_fix(X3, P3, F, Q, False, X[0, :3, 0].copy(), H, R)
+    assert np.array_equal(X3, X)

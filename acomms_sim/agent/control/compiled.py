@@ -22,7 +22,8 @@ kept on the gains) and the kernels, each one call for every agent or filter at o
 - ``plan_slots``: a paper agent's slots from its formation view (``behaviour/paper.py``);
 - ``gather_estimates``: a record's stacked estimates and truths (``behaviour/paper.py``);
 - ``joseph_update``, ``delayed_update``, ``linear_predict``: the estimators' measurement
-  update and the constant-velocity prediction (``estimation/bank.py``).
+  update and the constant-velocity prediction (``estimation/bank.py``), and ``track_fix``,
+  the target tracker's prediction and update in one call (``tracking.py``).
 
 Not here: the readable numpy forms, which are the specification (``lqr.lqr_thrust``,
 ``rigid_body.rhs``, ``integrators.advance``, ``estimation.closed_loop.closed_loop_step`` with its
@@ -58,7 +59,7 @@ __all__ = ["LawConstants", "advance_plant", "closed_loop_call", "closed_loop_pre
            "kernel_args", "law_constants", "linear_predict", "moving_setpoints", "patterns",
            "plan_slots",
            "plant_step", "planner_references", "predict_closed_loop", "rows_differ",
-           "sample_rows", "track_and_advance", "warm_up"]
+           "sample_rows", "track_and_advance", "track_fix", "warm_up"]
 
 _F64 = NDArray[np.float64]
 
@@ -617,6 +618,23 @@ def joseph_update(x: _F64, P: _F64, y: _F64, H: _F64, R: _F64) -> None:
     _mm(KR, K.T, T)
     P += T
 
+
+
+@_jit
+def track_fix(X: _F64, P: _F64, F: _F64, Q: _F64, predict: bool, z: _F64, H: _F64,
+              R: _F64) -> None:
+    """A target tracker's fix in one call (``tracking.TargetTracker.update``): if
+    ``predict``, ``linear_predict`` of the filter ``X`` (1, d, 1), ``P`` (1, d, d) with ``F``
+    and ``Q``; then ``joseph_update`` with the fix ``z`` (k,) of its first k states, the
+    innovation ``z - x[:k]`` (numpy's subtraction, element by element). The two kernels'
+    arithmetic: the same bits as the calls one by one."""
+    if predict:
+        linear_predict(X, P, F, Q)
+    k = z.shape[0]
+    y = np.empty(k)
+    for c in range(k):
+        y[c] = z[c] - X[0, c, 0]
+    joseph_update(X[0], P[0], y, H, R)
 
 @_jit
 def gauss_markov(e0: _F64, draws: _F64, a: float, b: float, out: _F64) -> None:
@@ -1647,6 +1665,8 @@ def warm_up(c: LawConstants) -> None:
                np.empty(3))
     joseph_update(np.zeros((2, 1)), np.eye(2), np.zeros(1), np.ones((1, 2)), np.eye(1))
     linear_predict(np.zeros((2, 6, 1)), np.zeros((2, 6, 6)), np.eye(6), np.eye(6))
+    track_fix(np.zeros((1, 6, 1)), np.eye(6)[None].copy(), np.eye(6), np.eye(6), True,
+              np.zeros(3), np.eye(6)[:3].copy(), np.eye(3))
     rows_differ(np.zeros((2, 3), dtype=np.int64), np.zeros((2, 3), dtype=np.int64),
                 np.zeros(2, dtype=np.bool_))
     for n in (6, 12):
