@@ -488,7 +488,6 @@ class PaperEstimates:
         return (np.concatenate([b.X[:, :3, 0] for b in self.banks]),
                 np.concatenate([b.P[:, _COV6_ROWS, _COV6_COLS] for b in self.banks]))
 
-
     def stacked(self, t: float, x: NDArray[np.float64], rows: NDArray[np.intp]
                 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """What ``self(t)`` returns and the subjects' true positions ``x[rows, :3]`` (the

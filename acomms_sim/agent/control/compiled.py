@@ -57,9 +57,8 @@ from acomms_sim.agent.dynamics.rigid_body import polynomial_form
 __all__ = ["LawConstants", "advance_plant", "closed_loop_call", "closed_loop_predict",
            "delayed_update", "entry", "gather_estimates", "gauss_markov", "joseph_update",
            "kernel_args", "law_constants", "linear_predict", "moving_setpoints", "patterns",
-           "plan_slots",
-           "plant_step", "planner_references", "predict_closed_loop", "rows_differ",
-           "sample_rows", "track_and_advance", "track_fix", "warm_up"]
+           "plan_slots", "plant_step", "planner_references", "predict_closed_loop",
+           "rows_differ", "sample_rows", "track_and_advance", "track_fix", "warm_up"]
 
 _F64 = NDArray[np.float64]
 
@@ -430,7 +429,6 @@ def planner_references(ref: _F64, slot: _F64, vel: _F64, face: _F64, t: float, t
     moving_setpoints(ref, slot, vel, face, lead, x[:, 5])
 
 
-
 @_jit
 def plan_slots(angles: _F64, centre: _F64, radius: float, rows: NDArray[np.int64],
                vel: _F64, slot: _F64, slot_vel: _F64, face: _F64, t_rows: _F64, t: float,
@@ -477,6 +475,7 @@ def gather_estimates(X: _F64, P: _F64, x: _F64, rows: NDArray[np.intp], position
         cov6[i, 3] = P[i, 0, 1]
         cov6[i, 4] = P[i, 0, 2]
         cov6[i, 5] = P[i, 1, 2]
+
 
 @_jit
 def linear_predict(X: _F64, P: _F64, F: _F64, Q: _F64) -> None:
@@ -619,7 +618,6 @@ def joseph_update(x: _F64, P: _F64, y: _F64, H: _F64, R: _F64) -> None:
     P += T
 
 
-
 @_jit
 def track_fix(X: _F64, P: _F64, F: _F64, Q: _F64, predict: bool, z: _F64, H: _F64,
               R: _F64) -> None:
@@ -635,6 +633,7 @@ def track_fix(X: _F64, P: _F64, F: _F64, Q: _F64, predict: bool, z: _F64, H: _F6
     for c in range(k):
         y[c] = z[c] - X[0, c, 0]
     joseph_update(X[0], P[0], y, H, R)
+
 
 @_jit
 def gauss_markov(e0: _F64, draws: _F64, a: float, b: float, out: _F64) -> None:
