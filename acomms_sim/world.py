@@ -110,10 +110,29 @@ class CountingEnvironment(simpy.Environment):
     (``metrics.runtime.events``), without a cost per event: SimPy numbers every scheduled event
     from a counter, and reading it once at the end takes one number from it."""
 
+    _ticks_without_event = 0
+    """Clock steps taken by ``advance_clock`` in place of an event."""
+
     @property
     def events_scheduled(self) -> int:
-        """Events scheduled so far (read sparingly: each read takes one id)."""
-        return next(self._eid)  # type: ignore[attr-defined]
+        """Events scheduled so far (read sparingly: each read takes one id), counting each
+        step of ``advance_clock`` as the event it stands for."""
+        return next(self._eid) + self._ticks_without_event  # type: ignore[attr-defined]
+
+    def advance_clock(self, delay: float) -> bool:
+        """Move the clock ``delay`` on now, as a timeout of ``delay`` would once processed,
+        if no event is scheduled at or before that time (then none could come between:
+        what the caller does next is what it would do when its timeout fired, in the same
+        order with every other event), and say whether it did. A process's clock tick that
+        nothing else happens before (the fleet's control grid) continues without an event
+        through SimPy's queue (docs/performance.md, ninth pass)."""
+        t = self._now + delay
+        queue = self._queue
+        if queue and queue[0][0] <= t:
+            return False
+        self._now = t
+        self._ticks_without_event += 1
+        return True
 
 
 class CountingRealtimeEnvironment(simpy.rt.RealtimeEnvironment, CountingEnvironment):
@@ -122,6 +141,10 @@ class CountingRealtimeEnvironment(simpy.rt.RealtimeEnvironment, CountingEnvironm
 
     def __init__(self, factor: float = 1.0) -> None:
         simpy.rt.RealtimeEnvironment.__init__(self, 0.0, factor=factor, strict=False)
+
+    def advance_clock(self, delay: float) -> bool:
+        """Never (each step waits for the wall clock: an event's)."""
+        return False
 
 
 @dataclass

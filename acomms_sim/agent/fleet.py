@@ -23,6 +23,10 @@ process, the clock of the control grid (``control.rate_hz``), does at each tick,
    autopilot drives every vehicle: the step is then computed before the record and taken
    after it, which reads the states before the step either way).
 
+The next tick is a SimPy timeout unless nothing is scheduled at or before it: then the world's
+environment moves its clock on without an event (``CountingEnvironment.advance_clock``: the
+same order of everything, the same event count; about three ticks in five at paper-fig6).
+
 Packets: ``message_of`` gives what a vehicle's periodic broadcast says (its navigated
 position, stamped now); ``receiver`` hands a delivered packet to the receiving agent's
 behaviour, ``range_receiver`` a range its modem measured; ``set_sender`` wires an agent's
@@ -315,6 +319,9 @@ class Fleet:
         end = s.duration + 1e-9
         services, wakes, plans = self.services, self._wakes.entries, self._plans
         planner, plant, navigation = self.planner, self.plant, self.navigation
+        # the clock's next tick without an event when nothing comes before it (a world's
+        # CountingEnvironment; a plain or real-time environment: always the event)
+        advance_clock = getattr(env, "advance_clock", None)
         k = 0
         while True:
             t = k * dt
@@ -354,4 +361,6 @@ class Fleet:
             navigation.step(k)
             self._tick_t = None
             k += 1
-            yield env.timeout((k * dt) - env.now)
+            delay = (k * dt) - env.now
+            if advance_clock is None or not advance_clock(delay):
+                yield env.timeout(delay)
