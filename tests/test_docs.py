@@ -3,6 +3,7 @@ valid scenario, and the scenario reference mentions every key of the schema."""
 
 from __future__ import annotations
 
+import os
 import re
 import textwrap
 from pathlib import Path
@@ -15,6 +16,10 @@ from acomms_sim.scenario.load import _fields_of
 from acomms_sim.scenario.schema import Scenario
 
 ROOT = Path(__file__).resolve().parents[1]
+# a script in docs/ imports the package under test, as the tests do (run as a script, its
+# own folder is first on sys.path, and an installed copy would be found: a second numba
+# cache to compile)
+_SOURCE_ENV = {**os.environ, "PYTHONPATH": str(ROOT)}
 DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 # the trace tutorial's blocks need its bundled run first: tests/trace/test_docs.py runs them
 OWN_TESTS = {"inspecting-traces.md", "dropouts.md",  # dropouts.md: tests/test_dropouts_docs.py
@@ -89,7 +94,7 @@ def test_paper_figures_script_refuses_no_jobs(tmp_path):
 
     proc = subprocess.run([sys.executable, str(ROOT / "docs" / "make_paper_figures.py"),
                            "--out", str(tmp_path), "--jobs", "0"],
-                          capture_output=True, text=True, timeout=120)
+                          capture_output=True, text=True, timeout=120, env=_SOURCE_ENV)
     assert proc.returncode == 2
     assert "--jobs must be at least 1, got 0" in proc.stderr
     assert list(tmp_path.iterdir()) == []  # nothing made
@@ -109,7 +114,8 @@ def test_paper_figures_script_runs(tmp_path):
     # two at a time (each in its own process): the same figures and rows, in order
     proc = subprocess.run([sys.executable, str(ROOT / "docs" / "make_paper_figures.py"),
                            "--out", str(out), "--duration", "10", "--jobs", "2"],
-                          capture_output=True, text=True, check=True, timeout=600)
+                          capture_output=True, text=True, check=True, timeout=600,
+                          env=_SOURCE_ENV)
     rows = [line for line in proc.stdout.splitlines() if line.startswith("| paper-fig")]
     from acomms_sim.scenario.load import bundled_scenarios
 
