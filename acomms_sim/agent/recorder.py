@@ -247,11 +247,9 @@ class Recorder:
         if parts is not None:
             parts(t, self._rows(t, x, ref), (layout, positions, cov6, truths))
             return
-        sample = self._sample(t, x, ref)
-        sample.stacked = (layout, positions, cov6, truths)
-        if not getattr(sink, "takes_stacked", False):
-            sample.estimates, sample.stacked = sample.blocks(), None
-        sink.sample(sample)
+        self._pending = self._sample(t, x, ref)
+        self._pending.stacked = (layout, positions, cov6, truths)
+        self.emit()
 
     def estimates(self, t: float, observer: str, subjects: Sequence[str],
                   positions: NDArray[np.float64], cov6: NDArray[np.float64],

@@ -469,8 +469,7 @@ class PaperEstimates:
             self._shared = EstimatorBank.bind_together(banks)
         # closed-loop banks are stepped by their predictor, not to the time asked
         self._predicts = any(b.motion_model != "closed_loop" for b in banks)
-        # constant-velocity banks alike (the same step and noise), which one call predicts
-        # together whenever they stand at the same step
+        # constant-velocity banks alike (the same step and noise: predict_together's shortcut)
         self._alike = bool(banks) and EstimatorBank.alike(banks)
         if self._shared is not None:
             # the covariances' upper triangles as flat indices into each filter's matrix
@@ -508,12 +507,7 @@ class PaperEstimates:
         at the same step in one call)."""
         X, P = self._shared  # type: ignore[misc]
         if self._predicts:
-            banks = self._filled
-            if self._alike and EstimatorBank.level(banks):
-                # what predict_together does then, without its walk over the banks
-                EstimatorBank._predict_rows(banks, t, X, P)
-            else:
-                EstimatorBank.predict_together(banks, t, X, P)
+            EstimatorBank.predict_together(self._filled, t, X, P, alike=self._alike)
         return X, P
 
 

@@ -216,12 +216,17 @@ class EstimatorBank:
 
     @staticmethod
     def predict_together(banks: Sequence[EstimatorBank], t: float, X: NDArray[np.float64],
-                         P: NDArray[np.float64]) -> None:
+                         P: NDArray[np.float64], *, alike: bool = False) -> None:
         """``predict_to(t)`` of every bank in ``banks``, which are consecutive views of ``X``
         and ``P`` in that order (``bind``): each run of neighbouring constant-velocity banks
         that stand at the same grid step (the same interval to predict) is predicted in one
         compiled call over their rows, the rest one by one. The same arithmetic filter by
-        filter, so the same bits as one call a bank."""
+        filter, so the same bits as one call a bank. ``alike``: the caller knows the banks are
+        ``alike`` (fixed for a run); then, when they are ``level``, one call over all their
+        rows without the walk (what the walk would do: at a paper scenario's every record)."""
+        if alike and EstimatorBank.level(banks):
+            EstimatorBank._predict_rows(banks, t, X, P)
+            return
         start = 0
         run_lo = run_hi = 0  # the rows of the run being gathered
         run_bank: EstimatorBank | None = None  # its first bank (its step count, its F and Q)
@@ -243,7 +248,7 @@ class EstimatorBank:
         EstimatorBank._predict_rows(run_banks, t, X[run_lo:run_hi], P[run_lo:run_hi])
 
     @staticmethod
-    def _predict_rows(banks: list[EstimatorBank], t: float, X: NDArray[np.float64],
+    def _predict_rows(banks: Sequence[EstimatorBank], t: float, X: NDArray[np.float64],
                       P: NDArray[np.float64]) -> None:
         """``predict_to(t)`` of constant-velocity banks at one step count whose filters are
         the rows ``X``, ``P``: one call."""
