@@ -179,6 +179,9 @@ class Fleet:
             state[:3] += nav.err[i]
             return state
 
+        def position() -> NDArray[np.float64]:  # (navigation()[:3]: the same sums)
+            return plant.x[i, :3] + nav.err[i]
+
         def tick_time() -> float:
             return env.now if self._tick_t is None else self._tick_t
 
@@ -199,7 +202,7 @@ class Fleet:
             navigation=navigation, schedule_wake=self._wakes.push,
             new_event=lambda: _Wake(env), send=send, command_setpoint=command_setpoint,
             command_thrust=lambda thrust: plant.command_thrust(i, thrust),
-            record_plan=self._plans.append)
+            record_plan=self._plans.append, position=position)
 
     def set_sender(self, agent: str, send: Sender) -> None:
         """Wire ``agent``'s ``ctx.send`` to its modem: ``send(kind, fields, dst)``."""

@@ -42,7 +42,7 @@ class NavigationError:
         self.err = rng.normal(0.0, sigma_m, (n, 3))
         self.a = math.exp(-dt / correlation_s)
         self.b = sigma_m * math.sqrt(1.0 - self.a * self.a)
-        self._errs: NDArray[np.float64] = np.zeros((0, n, 3))
+        self._errs: list[NDArray[np.float64]] = []  # the block's errors, a view each
         # compiled (imported here: importing the agent package should not load numba)
         from acomms_sim.agent.control.compiled import gauss_markov
 
@@ -55,6 +55,7 @@ class NavigationError:
             # the noise, drawn a thousand steps at a time, and the errors it makes over those
             # steps (``e = a e + b n``, each step as numpy would, in one compiled call)
             draws = self.rng.standard_normal((self.BLOCK, self.n, 3))
-            self._errs = np.empty_like(draws)
-            self._recurrence(np.ascontiguousarray(self.err), draws, self.a, self.b, self._errs)
+            errs = np.empty_like(draws)
+            self._recurrence(np.ascontiguousarray(self.err), draws, self.a, self.b, errs)
+            self._errs = list(errs)  # (its rows' views made at once, not one each period)
         self.err = self._errs[j]

@@ -64,9 +64,14 @@ class Planner:
         self.vel = np.zeros((n, 3))
         self.face = np.array(face0, dtype=np.float64)
         self.yaw = np.full(n, np.nan)  # a fixed yaw (NaN: face ``face``)
-        self._fixed_yaw = False  # whether any vehicle holds one
+        self.fixed_yaw = False
+        """Whether any vehicle holds a fixed yaw (``update_at`` then sets it after the
+        references: ``plant.Plant.track_and_advance`` leaves such a period to the two calls).
+        Read it, do not set it (``command`` does). Plain attributes, this and ``lead``, not
+        properties: the fleet reads both every control period."""
         self.t0 = np.zeros((n, 1))  # when each set-point was commanded
-        self._lead = np.zeros(n)  # how long each has moved (``update``'s)
+        self.lead = np.zeros(n)
+        """How long each set-point has moved at the last update (n,), s (written in place)."""
         # compiled (imported here: numba takes a moment to import, which importing the
         # agent package should not pay)
         from acomms_sim.agent.control.compiled import moving_setpoints, planner_references
@@ -86,35 +91,24 @@ class Planner:
             self.face[i] = position
             self.yaw[i] = np.nan if yaw is None else yaw
         self.t0[i, 0] = t0
-        if self._fixed_yaw or not math.isnan(self.yaw[i]):  # (else none holds a yaw still)
-            self._fixed_yaw = bool((~np.isnan(self.yaw)).any())
+        if self.fixed_yaw or not math.isnan(self.yaw[i]):  # (else none holds a yaw still)
+            self.fixed_yaw = bool((~np.isnan(self.yaw)).any())
 
     def update(self, t: float, psi: NDArray[np.float64]) -> None:
         """The references at ``t`` (yaw ``psi`` (n,) of the vehicles now, for the body-axes
         feed-forward)."""
         # moving_setpoint's arithmetic compiled, bit for bit (tests/agent/test_compiled.py)
-        lead = np.subtract(t, self.t0[:, 0], out=self._lead)  # (in place: no new array)
+        lead = np.subtract(t, self.t0[:, 0], out=self.lead)  # (in place: no new array)
         self._moving_setpoints(self.ref, self.slot, self.vel, self.face, lead, psi)
-        if self._fixed_yaw:
+        if self.fixed_yaw:
             self._hold_yaws()
 
     def update_at(self, t: float, x: NDArray[np.float64]) -> None:
         """``update(t, x[:, 5])`` for the vehicles' states ``x`` (n, 12), in one compiled call
         (the same arithmetic: the same bits; what the fleet calls every control period)."""
-        self._references(self.ref, self.slot, self.vel, self.face, t, self.t0, self._lead, x)
-        if self._fixed_yaw:
+        self._references(self.ref, self.slot, self.vel, self.face, t, self.t0, self.lead, x)
+        if self.fixed_yaw:
             self._hold_yaws()
-
-    @property
-    def fixed_yaw(self) -> bool:
-        """Whether any vehicle holds a fixed yaw (``update_at`` then sets it after the
-        references: ``plant.Plant.track_and_advance`` leaves such a period to the two calls)."""
-        return self._fixed_yaw
-
-    @property
-    def lead(self) -> NDArray[np.float64]:
-        """How long each set-point has moved at the last update (n,), s (written in place)."""
-        return self._lead
 
     def _hold_yaws(self) -> None:
         fixed = ~np.isnan(self.yaw)

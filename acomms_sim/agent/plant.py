@@ -70,6 +70,7 @@ class Plant:
             self._kernel = (compiled.advance_plant, compiled.kernel_args(law),
                             np.empty((n, params.allocation.shape[1])), compiled._NO_FF)
             self._tracking = compiled.track_and_advance
+            self._packed = compiled.packed_law(law)
 
     def position(self, i: int) -> tuple[float, float, float]:
         """Vehicle ``i``'s true position (m)."""
@@ -112,13 +113,13 @@ class Plant:
         (then make the two calls)."""
         if self._kernel is None or self._any_direct or planner.fixed_yaw:
             return None
-        _, args, thrust, no_ff = self._kernel
         x = self.x
         x_next = np.empty_like(x)
+        floats, ints = self._packed
         self._tracking(x, planner.ref, planner.slot, planner.vel, planner.face, t, planner.t0,
                        planner.lead, nav_err, float(dt),
                        0 if self.substeps is None else int(self.substeps), True, x_next,
-                       thrust, no_ff, *args)
+                       floats, ints)
         return x_next
 
     def step(self, nav_err: NDArray[np.float64], ref: NDArray[np.float64],

@@ -11,6 +11,8 @@ target's motion (``acomms_sim.target``).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from filterpy.kalman import KalmanFilter
 from numpy.typing import NDArray
@@ -78,15 +80,19 @@ class TargetTracker:
 
         self._fix, self._linear_predict = track_fix, linear_predict
         self._still = (np.zeros((6, 6)), np.zeros((6, 6)))  # (track_fix's F, Q: unused)
+        self._last_dt, self._last_fq = math.nan, self._still  # the last interval asked, its F, Q
         # the filter as a bank of one, for linear_predict (views: the predictions and the
         # updates work in place, so kf.x and kf.P stay these arrays)
         self._X, self._P = kf.x[None], kf.P[None]
 
     def _fq_of(self, dt: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        if dt == self._last_dt:  # (the pinger's interval recurs: no rounding, 0.5 us alone)
+            return self._last_fq
         key = round(dt, 9)
         fq = self._fq.get(key)
         if fq is None:
             fq = self._fq[key] = constant_velocity_FQ(dt, self.q)
+        self._last_dt, self._last_fq = dt, fq
         return fq
 
     def predict_to(self, t: float) -> None:

@@ -190,6 +190,9 @@ class AgentContext:
         between ticks): set-points are stamped with it.
     navigation : callable
         ``navigation() -> ndarray (12,)``: the agent's navigated state now.
+    position : callable, optional
+        ``position() -> ndarray (3,)``: its first three (the same values, without the whole
+        state: a paper agent asks at every plan); default ``navigation()[:3]``.
     schedule_wake : callable
         ``schedule_wake(t, event)``: fire ``event`` at the first control tick at or after ``t``.
     new_event : callable
@@ -217,7 +220,8 @@ class AgentContext:
                  send: Callable[[str, Mapping[str, Any], str | None], None],
                  command_setpoint: Callable[..., None],
                  command_thrust: Callable[[NDArray[np.float64]], None],
-                 record_plan: Callable[[Any], None]) -> None:
+                 record_plan: Callable[[Any], None],
+                 position: Callable[[], NDArray[np.float64]] | None = None) -> None:
         self.id = agent
         self.mission = mission
         self.inbox: list[Reception] = []
@@ -229,6 +233,7 @@ class AgentContext:
         self._clock = clock
         self._tick_time = tick_time
         self._navigation = navigation
+        self._position = position
         self._schedule_wake = schedule_wake
         self._new_event = new_event
         self._send = send
@@ -267,6 +272,8 @@ class AgentContext:
 
     def position(self) -> NDArray[np.float64]:
         """The agent's navigated position now (m), shape (3,)."""
+        if self._position is not None:
+            return self._position()
         return self._navigation()[:3]
 
     def take_inbox(self) -> list[Reception]:

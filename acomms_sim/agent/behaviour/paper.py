@@ -43,6 +43,7 @@ from acomms_sim.agent.control.autopilot import force_to_thrust
 from acomms_sim.agent.control.compiled import (
     closed_loop_call,
     gather_estimates,
+    known_positions,
     law_constants,
     plan_slots,
     rows_differ,
@@ -187,8 +188,8 @@ class PaperAgent(Behaviour):
         s, bank = self.s, self.bank
         bank.predict_to(t)
         known = np.empty((len(self.ids), 3))
-        known[self.me] = ctx.position()
-        known[self.rows] = bank.X[:, :3, 0]  # each subject's estimate (bank.estimate's)
+        # its own navigated position, and each subject's estimate (bank.estimate's)
+        known_positions(bank.X, self._rows, self.me, ctx.position(), known)
         tpos, tvel = self.tracker.estimate(ctx.now)
         result = s.strategy(known, tpos, s.radius, **s.strategy_options)
         self.assignment = result

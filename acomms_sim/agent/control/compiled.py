@@ -20,10 +20,12 @@ kept on the gains) and the kernels, each one call for every agent or filter at o
 - ``gauss_markov``: a block of the navigation errors' recursion (``navigation.py``);
 - ``sample_rows``: one output period's rows of states.parquet (``recorder.py``);
 - ``plan_slots``: a paper agent's slots from its formation view (``behaviour/paper.py``);
-- ``gather_estimates``: a record's stacked estimates and truths (``behaviour/paper.py``);
-- ``joseph_update``, ``delayed_update``, ``linear_predict``: the estimators' measurement
-  update and the constant-velocity prediction (``estimation/bank.py``), and ``track_fix``,
-  the target tracker's prediction and update in one call (``tracking.py``).
+- ``gather_estimates``: a record's stacked estimates and truths, and ``known_positions``,
+  what an agent knows of every agent's position at a plan (``behaviour/paper.py``);
+- ``joseph_update``, ``delayed_update`` (and ``delayed_update_row``), ``linear_predict``: the
+  estimators' measurement update and the constant-velocity prediction
+  (``estimation/bank.py``), and ``track_fix``, the target tracker's prediction and update in
+  one call (``tracking.py``).
 
 Not here: the readable numpy forms, which are the specification (``lqr.lqr_thrust``,
 ``rigid_body.rhs``, ``integrators.advance``, ``estimation.closed_loop.closed_loop_step`` with its
@@ -55,9 +57,10 @@ from acomms_sim.agent.dynamics.params import VehicleParams
 from acomms_sim.agent.dynamics.rigid_body import polynomial_form
 
 __all__ = ["LawConstants", "advance_plant", "closed_loop_call", "closed_loop_predict",
-           "delayed_update", "entry", "gather_estimates", "gauss_markov", "joseph_update",
-           "kernel_args", "law_constants", "linear_predict", "moving_setpoints", "patterns",
-           "plan_slots", "plant_step", "planner_references", "predict_closed_loop",
+           "delayed_update", "delayed_update_row", "entry", "gather_estimates",
+           "gauss_markov", "joseph_update", "kernel_args", "known_positions",
+           "law_constants", "linear_predict", "moving_setpoints", "packed_law", "patterns",
+           "plan_slots", "planner_references", "plant_step", "predict_closed_loop",
            "rows_differ", "sample_rows", "track_and_advance", "track_fix", "warm_up"]
 
 _F64 = NDArray[np.float64]
@@ -160,6 +163,32 @@ def kernel_args(c: LawConstants) -> tuple[Any, ...]:
 def _args(c: LawConstants) -> tuple[Any, ...]:
     return (c.split, c.ff_map, c.drag, c.allocation, c.minv, c.term_weight, c.term_row,
             c.gathers, c.rate, c.limits)
+
+
+def packed_law(c: LawConstants) -> tuple[_F64, NDArray[np.int64]]:
+    """The law's arrays packed in two, the floats and the integers (``track_and_advance``'s
+    last arguments; built once, then kept on ``c``).
+
+    Why: a compiled call unboxes each array argument on its own (about 65 ns alone on these
+    machines, several times that inside a run; docs/performance.md, tenth pass), and the
+    fleet makes one such call every control period. The kernel takes the same arrays back as
+    views (``_unpacked``: the same values and types, so the same bits). The integers begin
+    with the shapes: m (thrusters) and T (terms)."""
+    hit = c.__dict__.get("_packed")
+    if hit is not None:
+        return cast(tuple[_F64, NDArray[np.int64]], hit)
+    m, T = c.allocation.shape[1], len(c.term_weight)
+    shapes = ((c.split, (15, 2 * m)), (c.ff_map, (3, m)), (c.drag, (2, 3)),
+              (c.allocation, (6, m)), (c.minv, (6, 6)), (c.term_weight, (T,)),
+              (c.rate, (2, 6)), (c.limits, (3,)), (c.term_row, (T,)), (c.gathers, (4, T)))
+    for a, shape in shapes:
+        if a.shape != shape:
+            raise ValueError(f"law constants of shape {a.shape}, expected {shape}")
+    floats = np.concatenate([a.ravel() for a, _ in shapes[:8]])
+    ints = np.concatenate([np.array([m, T], dtype=np.int64), c.term_row, c.gathers.ravel()])
+    packed = (floats, ints)
+    object.__setattr__(c, "_packed", packed)  # (frozen: a cache, not a field)
+    return packed
 
 
 _jit = numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -457,6 +486,21 @@ def plan_slots(angles: _F64, centre: _F64, radius: float, rows: NDArray[np.int64
 
 
 @_jit
+def known_positions(X: _F64, rows: NDArray[np.int64], me: int, mine: _F64,
+                    out: _F64) -> None:
+    """What a paper agent knows of every agent's position, into ``out`` (n, 3): its own
+    ``mine`` (3,) in row ``me``, and filter i's position ``X[i, :3, 0]`` in row ``rows[i]``
+    (``behaviour.paper.PaperAgent.plan``, where a row assignment and a fancy-indexed one
+    took 1.8-2.6 us alone). Copies only: the same bits."""
+    for c in range(3):
+        out[me, c] = mine[c]
+    for i in range(rows.shape[0]):
+        r = rows[i]
+        for c in range(3):
+            out[r, c] = X[i, c, 0]
+
+
+@_jit
 def gather_estimates(X: _F64, P: _F64, x: _F64, rows: NDArray[np.intp], positions: _F64,
                      cov6: _F64, truths: _F64) -> None:
     """A record's stacked estimates in one call (``behaviour.paper.PaperEstimates.stacked``,
@@ -543,6 +587,21 @@ def delayed_update(x: _F64, P: _F64, z: _F64, delay: float, r: float, bounds: _F
     velocity: ``p - delay v``) or ``estimation.closed_loop.delayed_position_h12`` (n = 12:
     ``p - delay (Rz(psi) [u, v], w)``), ``R = r I``, ``joseph_update``, then the state
     clipped to ``bounds`` (n,) if any are given (``closed_loop.constrain``)."""
+    _delayed(x, P, z[0], z[1], z[2], delay, r, bounds)
+
+
+@_jit
+def delayed_update_row(X: _F64, P: _F64, i: int, zx: float, zy: float, zz: float,
+                       delay: float, r: float, bounds: _F64) -> None:
+    """``delayed_update`` of filter ``i`` of a bank's arrays ``X`` (m, n, 1), ``P`` (m, n, n)
+    with the position given as floats (``estimation.bank.EstimatorBank.update``: no arrays
+    made for the row views and the position)."""
+    _delayed(X[i], P[i], zx, zy, zz, delay, r, bounds)
+
+
+@_jit
+def _delayed(x: _F64, P: _F64, zx: float, zy: float, zz: float, delay: float, r: float,
+             bounds: _F64) -> None:
     n = x.shape[0]
     H = np.zeros((3, n))
     h = np.empty(3)
@@ -564,8 +623,7 @@ def delayed_update(x: _F64, P: _F64, z: _F64, delay: float, r: float, bounds: _F
         H[1, 6], H[1, 7] = -delay * s, -delay * c
         H[2, 8] = -delay
     y = np.empty(3)
-    for a in range(3):
-        y[a] = z[a] - h[a]
+    y[0], y[1], y[2] = zx - h[0], zy - h[1], zz - h[2]
     R = np.zeros((3, 3))
     for a in range(3):
         R[a, a] = r
@@ -715,18 +773,41 @@ def advance_plant(x: _F64, ref: _F64, ff_in: _F64, use_ff: bool, offset: _F64,
 
 
 @_jit
+def _unpacked(floats: _F64, ints: NDArray[np.int64]) -> tuple[Any, ...]:
+    """``packed_law``'s arrays back as views, in ``kernel_args``' order."""
+    m, T = ints[0], ints[1]
+    split = floats[:30 * m].reshape((15, 2 * m))
+    o = 30 * m
+    ff_map = floats[o:o + 3 * m].reshape((3, m))
+    o += 3 * m
+    drag = floats[o:o + 6].reshape((2, 3))
+    allocation = floats[o + 6:o + 6 + 6 * m].reshape((6, m))
+    o += 6 + 6 * m
+    minv = floats[o:o + 36].reshape((6, 6))
+    term_weight = floats[o + 36:o + 36 + T]
+    o += 36 + T
+    rate = floats[o:o + 12].reshape((2, 6))
+    limits = floats[o + 12:o + 15]
+    term_row = ints[2:2 + T]
+    gathers = ints[2 + T:2 + 5 * T].reshape((4, T))
+    return (split, ff_map, drag, allocation, minv, term_weight, term_row, gathers, rate,
+            limits)
+
+
+@_jit
 def track_and_advance(x: _F64, ref: _F64, slot: _F64, vel: _F64, face: _F64, t: float,
                       t0: _F64, lead: _F64, offset: _F64, dt: float, substeps: int, rk4: bool,
-                      x_out: _F64, thrust_out: _F64, no_ff: _F64, split: _F64, ff_map: _F64,
-                      drag: _F64, allocation: _F64, minv: _F64, term_weight: _F64,
-                      term_row: NDArray[np.int64], gathers: NDArray[np.int64], rate: _F64,
-                      limits: _F64) -> None:
+                      x_out: _F64, floats: _F64, ints: NDArray[np.int64]) -> None:
     """A control period of the fleet in one call (``plant.Plant.track_and_advance``):
     ``planner_references`` at ``t`` into ``ref``, then ``advance_plant`` of ``x`` toward it
-    with the drag feed-forward computed from it and the navigation error ``offset``. The two
-    kernels' arithmetic, called in turn: the same bits as the two calls."""
+    with the drag feed-forward computed from it and the navigation error ``offset``, the law
+    as ``packed_law`` packs it (the thrust is not kept). The two kernels' arithmetic, called
+    in turn: the same bits as the two calls."""
+    (split, ff_map, drag, allocation, minv, term_weight, term_row, gathers, rate,
+     limits) = _unpacked(floats, ints)
     planner_references(ref, slot, vel, face, t, t0, lead, x)
-    advance_plant(x, ref, no_ff, False, offset, True, dt, substeps, rk4, x_out, thrust_out,
+    thrust = np.empty((x.shape[0], allocation.shape[1]))  # (also the unread feed-forward)
+    advance_plant(x, ref, thrust, False, offset, True, dt, substeps, rk4, x_out, thrust,
                   split, ff_map, drag, allocation, minv, term_weight, term_row, gathers, rate,
                   limits)
 
@@ -1640,8 +1721,7 @@ def warm_up(c: LawConstants) -> None:
         plant_step(x, x.copy(), c, 0.05, None, rk4)
         track_and_advance(x, x.copy(), np.zeros((2, 3)), np.zeros((2, 3)), np.ones((2, 3)),
                           0.0, np.zeros((2, 1)), np.zeros(2), np.zeros((2, 3)), 0.05, 0, rk4,
-                          np.empty_like(x), np.empty((2, c.allocation.shape[1])), _NO_FF,
-                          *_args(c))
+                          np.empty_like(x), *packed_law(c))
         plant_step(x, x.copy(), c, 0.05, None, rk4, position_offset=np.zeros((2, 3)))
         plant_step(x, x.copy(), c, 0.05, None, rk4, np.zeros((2, c.allocation.shape[1])),
                    np.zeros((2, 3)))
@@ -1659,6 +1739,8 @@ def warm_up(c: LawConstants) -> None:
     for d in (6, 12):
         gather_estimates(np.zeros((1, d, 1)), np.zeros((1, d, d)), x, np.zeros(1, dtype=np.intp),
                          np.empty((1, 3)), np.empty((1, 6)), np.empty((1, 3)))
+    known_positions(np.zeros((1, 6, 1)), np.zeros(1, dtype=np.int64), 0, np.zeros(3),
+                    np.empty((2, 3)))
     plan_slots(np.zeros(2), np.zeros(3), 1.0, np.zeros(1, dtype=np.int64), np.zeros(3),
                np.empty((1, 3)), np.empty((1, 3)), np.empty((1, 3)), np.empty(1), 0.0, 0,
                np.empty(3))
@@ -1671,3 +1753,6 @@ def warm_up(c: LawConstants) -> None:
     for n in (6, 12):
         delayed_update(np.zeros((n, 1)), np.eye(n), np.zeros(3), 0.1, 1.0, np.zeros(0))
         delayed_update(np.zeros((n, 1)), np.eye(n), np.zeros(3), 0.1, 1.0, np.ones(n))
+        for bounds in (np.zeros(0), np.ones(n)):
+            delayed_update_row(np.zeros((1, n, 1)), np.eye(n)[None].copy(), 0, 0.0, 0.0, 0.0,
+                               0.1, 1.0, bounds)

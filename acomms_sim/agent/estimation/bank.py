@@ -111,9 +111,9 @@ class EstimatorBank:
         self._steps = 0  # grid steps predicted so far (time = steps * dt)
         self._FQ: dict[int, tuple[NDArray[np.float64], NDArray[np.float64]]] = {}
         # compiled (imported here: importing the agent package should not load numba)
-        from acomms_sim.agent.control.compiled import delayed_update, linear_predict
+        from acomms_sim.agent.control.compiled import delayed_update_row, linear_predict
 
-        self._delayed_update, self._linear_predict = delayed_update, linear_predict
+        self._delayed_update, self._linear_predict = delayed_update_row, linear_predict
         self._bounds = STATE_BOUNDS if motion_model == "closed_loop" else np.zeros(0)
         m = len(self.subjects)
         self.X = np.zeros((m, dim, 1))
@@ -293,9 +293,9 @@ class EstimatorBank:
         self.predict_to(t_now)
         ekf = self.filters[subject]
         delay = max(self.t - t_msg, 0.0)
-        z = np.asarray(position, dtype=float).reshape(3, 1)
         i = self._row[subject]
         if self.model is not None:
+            z = np.asarray(position, dtype=float).reshape(3, 1)
             R = np.eye(3) * (self.measurement_var + self.q * delay**3 / 3.0)
             h, H = self.model.delayed_position(ekf.x[:, 0].copy(), delay)
             h = np.asarray(h, dtype=float).reshape(3, 1)
@@ -308,8 +308,13 @@ class EstimatorBank:
             # filterpy's update arithmetic (Joseph form) with the delayed position's h and H
             # (``motion.delayed_position_h``, ``closed_loop.delayed_position_h12``) compiled,
             # in place in the bank's arrays (the filters' views), clipped to STATE_BOUNDS
-            # for the closed-loop model: a few us instead of about 100
-            self._delayed_update(self.X[i], self.P[i], z[:, 0], delay,
+            # for the closed-loop model: a few us instead of about 100 (the position as
+            # floats: a received message's three)
+            if type(position) is tuple and len(position) == 3:
+                zx, zy, zz = position
+            else:
+                zx, zy, zz = np.asarray(position, dtype=float).reshape(3).tolist()
+            self._delayed_update(self.X, self.P, i, float(zx), float(zy), float(zz), delay,
                                  self.measurement_var + self.q * delay**3 / 3.0,
                                  self._bounds)
         self.last_update[subject] = t_msg
