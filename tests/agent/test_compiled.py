@@ -11,6 +11,7 @@ docs/performance.md).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -418,6 +419,31 @@ def test_the_navigation_errors_recursion_is_numpys_step_by_step():
     one = np.empty((2, 1, 1))
     C.gauss_markov(np.ones((1, 1)), np.array([1.0, -1.0]).reshape(2, 1, 1), 0.5, 2.0, one)
     assert one.ravel().tolist() == [2.5, -0.75]
+
+
+def test_the_packed_law_unpacks_to_the_same_arrays():
+    # what track_and_advance reads back from packed_law's two arrays: each of kernel_args'
+    # arrays, the same shape and values; and the sizes by hand: the paper's vehicle has
+    # m = 8 thrusters and T terms, so 30m + 3m + 6 + 6m + 36 + T + 12 + 3 floats, 2 + 5T ints
+    law = C.law_constants(design_lqr(VehicleParams()), VehicleParams())
+    floats, ints = C.packed_law(law)
+    m, T = int(ints[0]), int(ints[1])
+    assert m == 8 and T == len(law.term_weight)
+    assert len(floats) == 39 * m + 57 + T and len(ints) == 2 + 5 * T
+    for a, b in zip(C._unpacked(floats, ints), C.kernel_args(law), strict=True):
+        assert a.shape == b.shape and a.dtype == b.dtype and np.array_equal(a, b)
+    assert C.packed_law(law)[0] is floats  # built once
+    with pytest.raises(ValueError, match="shape"):
+        C.packed_law(dataclasses.replace(law, limits=np.zeros(4)))
+
+
+def test_known_positions_by_hand():
+    # agent 1 of three knows itself at (7, 8, 9) and estimates agents 0 and 2 (filters 0, 1)
+    X = np.zeros((2, 6, 1))
+    X[0, :3, 0], X[1, :3, 0] = (1.0, 2.0, 3.0), (4.0, 5.0, 6.0)
+    out = np.full((3, 3), np.nan)
+    C.known_positions(X, np.array([0, 2]), 1, np.array([7.0, 8.0, 9.0]), out)
+    assert out.tolist() == [[1.0, 2.0, 3.0], [7.0, 8.0, 9.0], [4.0, 5.0, 6.0]]
 
 
 def test_a_kernels_entry_is_its_compiled_function_for_those_types():

@@ -36,7 +36,7 @@ def test_it_is_filterpys_update():
 
 
 def test_the_delayed_position_update_is_filterpys_with_the_models_h_and_H():
-    from acomms_sim.agent.control.compiled import delayed_update
+    from acomms_sim.agent.control.compiled import delayed_update, delayed_update_row
     from acomms_sim.agent.estimation.closed_loop import (
         STATE_BOUNDS,
         constrain,
@@ -68,6 +68,25 @@ def test_the_delayed_position_update_is_filterpys_with_the_models_h_and_H():
         delayed_update(x, P, z[:, 0], delay, r, bounds)
         assert np.allclose(x, ekf.x, rtol=1e-12, atol=1e-12)
         assert np.allclose(P, ekf.P, rtol=1e-12, atol=1e-12)
+        # the bank's form: row 1 of three filters, the position as floats; the same bits,
+        # and the other rows untouched
+        X, PP = np.zeros((3, n, 1)), np.stack([np.eye(n)] * 3)
+        X[1], PP[1] = x0, P0
+        delayed_update_row(X, PP, 1, *(float(v) for v in z[:, 0]), delay, r, bounds)
+        assert np.array_equal(X[1], x) and np.array_equal(PP[1], P)
+        assert not X[0].any() and not X[2].any()
+        assert np.array_equal(PP[0], np.eye(n)) and np.array_equal(PP[2], np.eye(n))
+
+
+def test_a_delayed_update_by_hand():
+    # one axis' worth in 6 states: P = I, no delay, r = 1 -> S = 2, K = 1/2 on the position:
+    # x = (0 + (2 - 0) / 2) = 1, P_pos = (1 - 1/2)^2 + (1/2)^2 = 1/2, velocity untouched
+    from acomms_sim.agent.control.compiled import delayed_update_row
+
+    X, P = np.zeros((1, 6, 1)), np.eye(6)[None].copy()
+    delayed_update_row(X, P, 0, 2.0, -4.0, 0.0, 0.0, 1.0, np.zeros(0))
+    assert X[0, :3, 0].tolist() == [1.0, -2.0, 0.0] and not X[0, 3:].any()
+    assert np.array_equal(P[0], np.diag([0.5, 0.5, 0.5, 1.0, 1.0, 1.0]))
 
 
 def test_the_constant_velocity_prediction_is_filterpys():
