@@ -225,8 +225,8 @@ class Fleet:
     def message_of(self, agent: str) -> Callable[[float], PositionMessage]:
         """What ``agent`` broadcasts at ``t``: its navigated position, stamped ``t``."""
         def message(t: float) -> PositionMessage:
-            p = self.nav_position(agent)
-            return PositionMessage(t, float(p[0]), float(p[1]), float(p[2]))
+            x, y, z = self.nav_position(agent).tolist()  # (the floats of float(p[k]))
+            return PositionMessage(t, x, y, z)
         return message
 
     def receiver(self, agent: str) -> Callable[[Packet, Any, RxRecord], None]:

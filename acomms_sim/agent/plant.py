@@ -47,7 +47,7 @@ class Plant:
 
     def __init__(self, x0: NDArray[np.float64], params: VehicleParams, gains: LQRGains,
                  substeps: int | None = None) -> None:
-        self.x = np.array(x0, dtype=np.float64)
+        self.x = np.array(x0, dtype=np.float64, order="C")
         self.params, self.gains, self.substeps = params, gains, substeps
         n = len(self.x)
         self.direct = np.zeros(n, dtype=bool)
@@ -114,7 +114,7 @@ class Plant:
         if self._kernel is None or self._any_direct or planner.fixed_yaw:
             return None
         x = self.x
-        x_next = np.empty_like(x)
+        x_next = np.empty(x.shape)  # (x is C-ordered float64: empty_like's work, in half)
         floats, ints = self._packed
         self._tracking(x, planner.ref, planner.slot, planner.vel, planner.face, t, planner.t0,
                        planner.lead, nav_err, float(dt),
@@ -133,7 +133,7 @@ class Plant:
             # autopilot_step's compiled call (the same arguments, so the same bits), without
             # its checks: the fleet's arrays are the kernel's types
             kernel, args, thrust, no_ff = self._kernel
-            x_next = np.empty_like(self.x)
+            x_next = np.empty(self.x.shape)
             kernel(self.x, ref, no_ff if ff_thrust is None else ff_thrust,
                    ff_thrust is not None, nav_err, True, float(dt),
                    0 if self.substeps is None else int(self.substeps), True, x_next, thrust,
