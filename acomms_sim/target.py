@@ -57,6 +57,11 @@ class Arc:
     v: float
     w: float
     vz: float = 0.0
+    _trig0: tuple[float, float] = field(init=False, repr=False, compare=False, default=(0, 0))
+
+    def __post_init__(self) -> None:
+        # sin h0 and cos h0, which every ``floats_at`` reads (the recorder's, at 10 Hz)
+        object.__setattr__(self, "_trig0", (math.sin(self.h0), math.cos(self.h0)))
 
     def at(self, t: float) -> tuple[Vec, Vec, float]:
         """Position, velocity and heading ``t`` seconds into the arc."""
@@ -65,15 +70,18 @@ class Arc:
 
     def floats_at(self, t: float) -> tuple[float, float, float, float, float, float, float]:
         """``at(t)`` as floats: x, y, z, vx, vy, vz and the heading."""
-        h = self.h0 + self.w * t
-        if abs(self.w) < 1e-12:
-            dx, dy = self.v * t * math.sin(self.h0), self.v * t * math.cos(self.h0)
+        v, w = self.v, self.w
+        s0, c0 = self._trig0
+        h = self.h0 + w * t
+        sh, ch = math.sin(h), math.cos(h)
+        if abs(w) < 1e-12:
+            dx, dy = v * t * s0, v * t * c0
         else:
-            r = self.v / self.w
-            dx = r * (math.cos(self.h0) - math.cos(h))
-            dy = r * (math.sin(h) - math.sin(self.h0))
-        return (self.p0[0] + dx, self.p0[1] + dy, self.p0[2] + self.vz * t,
-                self.v * math.sin(h), self.v * math.cos(h), self.vz, h)
+            r = v / w
+            dx = r * (c0 - ch)
+            dy = r * (sh - s0)
+        p0, vz = self.p0, self.vz
+        return p0[0] + dx, p0[1] + dy, p0[2] + vz * t, v * sh, v * ch, vz, h
 
 
 @dataclass(frozen=True)

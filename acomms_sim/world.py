@@ -44,15 +44,25 @@ class RunInterrupted(Interrupted):
     ``except Exception`` swallows it."""
 
 
-_loop = threading.local()
+class _LoopState(threading.local):
+    """This thread's run loop: how deep in ``World.run`` it is, how deep in deferred blocks,
+    and whether an interrupt waits for their end (class attributes: each thread's defaults,
+    so that the recorder's block at every output period reads them without ``getattr``)."""
+
+    depth = 0
+    deferred = 0
+    pending = False
+
+
+_loop = _LoopState()
 
 
 def interrupt_if_stepping() -> None:
     """Raise RunInterrupted if this thread is inside ``World.run``'s event loop (for a signal
     handler: outside the loop, the caller's flag is polled between chunks instead); inside
     :func:`interrupts_deferred`, when that block ends."""
-    if getattr(_loop, "depth", 0) > 0:
-        if getattr(_loop, "deferred", 0) > 0:
+    if _loop.depth > 0:
+        if _loop.deferred > 0:
             _loop.pending = True
             return
         raise RunInterrupted
@@ -66,11 +76,11 @@ class _Deferred:
     __slots__ = ()
 
     def __enter__(self) -> None:
-        _loop.deferred = getattr(_loop, "deferred", 0) + 1
+        _loop.deferred += 1
 
     def __exit__(self, *exc: object) -> None:
         _loop.deferred -= 1
-        if _loop.deferred == 0 and getattr(_loop, "pending", False):
+        if _loop.pending and _loop.deferred == 0:
             _loop.pending = False
             raise RunInterrupted
 
@@ -293,7 +303,7 @@ class World:
         interrupted = False
         t = env.now
         step = min(chunk_s, 0.001)  # grows to chunk_s while chunks stay quick
-        _loop.depth = getattr(_loop, "depth", 0) + 1
+        _loop.depth += 1
         _loop.pending = False
         try:
             while t < self.duration:
