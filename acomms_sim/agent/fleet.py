@@ -180,7 +180,7 @@ class Fleet:
             return state
 
         def position() -> NDArray[np.float64]:  # (navigation()[:3]: the same sums)
-            return plant.x[i, :3] + nav.err[i]
+            return self.nav_position(agent)
 
         def tick_time() -> float:
             return env.now if self._tick_t is None else self._tick_t
