@@ -157,6 +157,7 @@ class Fleet:
         if len(kinds) == 1:
             self._estimate_batch = kinds[0].batch_estimates(self.behaviours)
         self._batch_stacked = getattr(self._estimate_batch, "stacked", None)
+        self._batch_pending = getattr(self._estimate_batch, "pending", None)
         if self._estimate_batch is not None:
             subjects = self._estimate_batch.subjects
             self._batch_rows = self._rows_of([s for ss in subjects for s in ss])
@@ -295,6 +296,10 @@ class Fleet:
         recorder = self.recorder
         batch = self._estimate_batch
         if batch is not None:
+            pending = self._batch_pending
+            if pending is not None and recorder.record_batch(
+                    t, x, self.planner.ref, pending, self._batch_rows, self._batch_layout):
+                return  # (the prediction, the gathering and the rows in one compiled call)
             stacked = self._batch_stacked
             if stacked is not None:  # the estimates and the truths gathered at once
                 positions, cov6, truths = stacked(t, x, self._batch_rows)

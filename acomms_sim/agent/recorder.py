@@ -16,7 +16,7 @@ tables, the metrics (``acomms_sim.trace.tables``, ``acomms_sim.analysis``).
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -202,9 +202,9 @@ class Recorder:
         self._views = ((slice(0, n), slice(0, 12)), (slice(0, n), slice(12, 16)),
                        (n, slice(0, 12)))
         # compiled (imported here: importing the agent package should not load numba)
-        from acomms_sim.agent.control.compiled import sample_rows
+        from acomms_sim.agent.control.compiled import record_sample, sample_rows
 
-        self._sample_rows = sample_rows
+        self._sample_rows, self._record_sample = sample_rows, record_sample
         self._target_floats = getattr(target, "state_floats", None)
 
     def states(self, t: float, x: NDArray[np.float64], ref: NDArray[np.float64]) -> None:
@@ -250,6 +250,36 @@ class Recorder:
         self._pending = self._sample(t, x, ref)
         self._pending.stacked = (layout, positions, cov6, truths)
         self.emit()
+
+    def record_batch(self, t: float, x: NDArray[np.float64], ref: NDArray[np.float64],
+                     pending: Callable[[float], tuple[Any, ...] | None],
+                     rows: NDArray[np.intp], layout: EstimateLayout) -> bool:
+        """``record_stacked`` with the estimates still to be predicted and gathered:
+        ``pending(t)`` gives a batch's ``(X, P, F, Q, predict)`` or None
+        (``behaviour.paper.PaperEstimates.pending``), ``rows`` each filter's subject in ``x``.
+        The prediction, the estimates, their truths and the sample's rows in one compiled call
+        (``compiled.record_sample``: the same bits as ``stacked`` then ``record_stacked``),
+        handed to a sink that takes parts. False, and nothing done, if this recorder cannot
+        (its sink takes whole samples, its target has no ``state_floats``, or ``pending`` gives
+        None): the caller records as before."""
+        parts = getattr(self.sink, "sample_parts", None)
+        floats = self._target_floats
+        if parts is None or floats is None:
+            return False
+        work = pending(t)
+        if work is None:
+            return False
+        px, py, pz, vx, vy, vz = floats(t)
+        speed = math.hypot(vx, vy)
+        yaw = math.atan2(vy, vx) if speed > 0 else 0.0
+        X, P, F, Q, predict = work
+        m = len(X)
+        out = np.empty((len(x) + 1, 16))
+        positions, cov6, truths = np.empty((m, 3)), np.empty((m, 6)), np.empty((m, 3))
+        self._record_sample(X, P, F, Q, predict, x, ref, rows, px, py, pz, yaw, speed, vz, out,
+                            positions, cov6, truths)
+        parts(t, out, (layout, positions, cov6, truths))
+        return True
 
     def estimates(self, t: float, observer: str, subjects: Sequence[str],
                   positions: NDArray[np.float64], cov6: NDArray[np.float64],

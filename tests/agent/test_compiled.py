@@ -472,3 +472,72 @@ def test_a_kernels_entry_is_its_compiled_function_for_those_types():
     np.testing.assert_array_equal(Xa, Xb)
     np.testing.assert_array_equal(Pa, Pb)
     assert not np.array_equal(Xa, x[:, :, None])  # (it moved them)
+
+
+def test_linear_predict_of_constant_velocity_by_hand_and_as_the_full_products():
+    # one axis, tau = 2 s: x = [p + 2 v, v] = [1 + 2 * 3, 3] = [7, 3]; with P = [[a, b], [b, c]]
+    # = [[1, 0.5], [0.5, 0.25]], F P F' = [[a + 2 tau b + tau^2 c, b + tau c], [b + tau c, c]]
+    # = [[1 + 2 + 1, 0.5 + 0.5], [1, 0.25]] = [[4, 1], [1, 0.25]], then + Q
+    from acomms_sim.agent.estimation.motion import constant_velocity_FQ
+
+    F, Q = np.array([[1.0, 2.0], [0.0, 1.0]]), np.array([[0.125, 0.0625], [0.0625, 0.5]])
+    assert C._cv_step(F) == 2.0
+    X, Pm = np.array([[[1.0], [3.0]]]), np.array([[[1.0, 0.5], [0.5, 0.25]]])
+    C.linear_predict(X, Pm, F, Q)
+    assert X[0, :, 0].tolist() == [7.0, 3.0]
+    assert Pm[0].tolist() == [[4.125, 1.0625], [1.0625, 0.75]]
+    # not of that form: the full products (numpy's F P F' + Q to rounding)
+    G = np.array([[1.0, 2.0], [0.5, 1.0]])
+    assert math.isnan(C._cv_step(G)) and math.isnan(C._cv_step(np.eye(3)))
+    X, Pm = np.array([[[1.0], [3.0]]]), np.array([[[1.0, 0.5], [0.5, 0.25]]])
+    C.linear_predict(X, Pm, G, Q)
+    np.testing.assert_allclose(X[0, :, 0], [7.0, 3.5])
+    P0 = np.array([[1.0, 0.5], [0.5, 0.25]])
+    np.testing.assert_allclose(Pm[0], G @ P0 @ G.T + Q, rtol=1e-15)
+    # three axes: the bits of the full sums (C._mm, from +0.0 in ascending order), exact zeros
+    # and negative zeros among the entries
+    rng = np.random.default_rng(7)
+    for T in (0.05, 0.5, 3.7):
+        F, Q = constant_velocity_FQ(T, 0.3)
+        assert C._cv_step(F) == T
+        X = rng.normal(size=(4, 6, 1))
+        A = rng.normal(size=(4, 6, 6))
+        Pm = A @ A.transpose(0, 2, 1)
+        Pm[:, 0, 1], Pm[:, 1, 0], Pm[:, 4, 2], X[:, 3, 0] = 0.0, -0.0, -0.0, -0.0
+        Xa, Pa = X.copy(), Pm.copy()
+        C.linear_predict(Xa, Pa, F, Q)
+        xn, FP = np.empty((6, 1)), np.empty((6, 6))
+        for i in range(4):
+            C._mm(F, X[i], xn)
+            X[i] = xn
+            C._mm(F, Pm[i], FP)
+            C._mm(FP, F.T, Pm[i])
+            Pm[i] += Q
+        assert Xa.tobytes() == X.tobytes() and Pa.tobytes() == Pm.tobytes()
+
+
+def test_record_sample_is_the_three_kernels():
+    rng = np.random.default_rng(8)
+    from acomms_sim.agent.estimation.motion import constant_velocity_FQ
+
+    F, Q = constant_velocity_FQ(0.5, 0.05)
+    X, A = rng.normal(size=(6, 6, 1)), rng.normal(size=(6, 6, 6))
+    Pm = A @ A.transpose(0, 2, 1)
+    x, ref = rng.normal(size=(3, 12)), rng.normal(size=(3, 12))
+    rows = np.array([1, 2, 0, 2, 0, 1], dtype=np.intp)
+    target = (1.0, 2.0, -10.0, 0.5, 0.25, 0.0)
+    for predict in (True, False):
+        Xa, Pa, Xb, Pb = X.copy(), Pm.copy(), X.copy(), Pm.copy()
+        got = [np.empty((4, 16)), np.empty((6, 3)), np.empty((6, 6)), np.empty((6, 3))]
+        want = [np.empty((4, 16)), np.empty((6, 3)), np.empty((6, 6)), np.empty((6, 3))]
+        C.record_sample(Xa, Pa, F, Q, predict, x, ref, rows, *target, *got)
+        if predict:
+            C.linear_predict(Xb, Pb, F, Q)
+        C.gather_estimates(Xb, Pb, x, rows, *want[1:])
+        C.sample_rows(x, ref, *target, want[0])
+        assert Xa.tobytes() == Xb.tobytes() and Pa.tobytes() == Pb.tobytes()
+        for g, w in zip(got, want, strict=True):
+            assert g.tobytes() == w.tobytes()
+    # the truths are the subjects' rows of x, the target's row the floats (its set-point NaN)
+    assert got[3].tolist() == x[rows, :3].tolist()
+    assert got[0][3, :3].tolist() == [1.0, 2.0, -10.0] and np.isnan(got[0][3, 12:]).all()

@@ -233,3 +233,51 @@ def test_a_samples_rows_by_hand() -> None:
     # the sample's arrays are views of its rows
     assert np.shares_memory(s.x, s.rows) and np.shares_memory(s.target, s.rows)
     np.testing.assert_array_equal(s.ref, s.rows[:2, 12:])
+
+
+@pytest.mark.parametrize("model", ["closed_loop", "constant_velocity"])
+def test_the_record_in_one_call_is_the_stacked_record(model: str,
+                                                      monkeypatch: pytest.MonkeyPatch) -> None:
+    # the fleet's record through Recorder.record_batch (the prediction, the gathering and the
+    # rows in one compiled call) against the same run through stacked then record_stacked:
+    # the same bits in both tables
+    from acomms_sim.agent.recorder import Recorder
+
+    s = acomms_sim.load_scenario("paper-fig6", overrides=[
+        f"estimation.motion_model={model}", "duration=20"])
+    used: list[bool] = []
+    record_batch = Recorder.record_batch
+
+    def counted(self, *a):  # type: ignore[no-untyped-def]
+        used.append(record_batch(self, *a))
+        return used[-1]
+
+    monkeypatch.setattr(Recorder, "record_batch", counted)
+    one_call = acomms_sim.run(s)
+    assert len(used) == 201 and all(used)  # 10 Hz from 0 to 20 s
+    monkeypatch.delattr(PaperEstimates, "pending")
+    used.clear()
+    stacked = acomms_sim.run(s)
+    assert used == []
+    for a, b in ((one_call.states(), stacked.states()),
+                 (one_call.estimates(), stacked.estimates())):
+        assert a.equals(b)
+        for c in a.columns:
+            if a[c].dtype.kind == "f":
+                assert a[c].to_numpy().tobytes() == b[c].to_numpy().tobytes(), c
+
+
+def test_pending_moves_the_banks_to_the_record_and_predicts_once() -> None:
+    # constant velocity at 0.05 s a step: a record at 5.0 s after the run's last step at
+    # 5.0 s has nothing to predict; at 5.5 s, 10 steps, all banks moved to step 110, with
+    # F's tau = 10 x 0.05 = 0.5 s
+    w = _world("constant_velocity", duration=5.0)
+    w.run()
+    batch = w.fleet._estimate_batch
+    banks = [b.bank for b in w.fleet.behaviours]
+    assert [b._steps for b in banks] == [100] * 3
+    X, P, F, Q, predict = batch.pending(5.0)
+    assert not predict and X is batch._shared[0] and P is batch._shared[1]
+    X, P, F, Q, predict = batch.pending(5.5)
+    assert predict and [b._steps for b in banks] == [110] * 3
+    assert F[0, 3] == 0.5 and F[0, 0] == 1.0 and F[3, 0] == 0.0

@@ -420,7 +420,10 @@ class EstimateBatch(Protocol):
     ``estimates(t)`` would, stacked in that order: the positions (M, 3) and the position
     covariances (M, 6: xx yy zz xy xz yz), M the total number of subjects. It may also have
     ``stacked(t, x, rows)``, returning those two and the subjects' true positions
-    ``x[rows, :3]`` (M, 3) at once (what the fleet's record calls, if it is there).
+    ``x[rows, :3]`` (M, 3) at once (what the fleet's record calls, if it is there), and
+    ``pending(t)``: the filters' arrays and the constant-velocity prediction to ``t`` still to
+    make, for the recorder's one compiled call (``PaperEstimates.pending``; the record uses it
+    first, if it is there).
     """
 
     subjects: list[list[str]]

@@ -24,6 +24,7 @@ Each paper agent (the paper's Sections III-B/C, Algorithm 1; docs/agents.md):
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Generator
 from dataclasses import dataclass, field
 from typing import Any
@@ -64,6 +65,7 @@ from acomms_sim.agent.tracking import TargetTracker
 from acomms_sim.agent.worker import Job, cores, worker
 
 _COV6_ROWS, _COV6_COLS = np.array([0, 1, 2, 0, 0, 1]), np.array([0, 1, 2, 1, 2, 2])
+_NO_FQ = np.zeros((0, 0))  # ``PaperEstimates.pending``'s F and Q when nothing is to predict
 """The upper triangle of a position covariance: xx, yy, zz, xy, xz, yz."""
 
 
@@ -502,6 +504,33 @@ class PaperEstimates:
         positions, cov6, truths = np.empty((m, 3)), np.empty((m, 6)), np.empty((m, 3))
         gather_estimates(X, P, x, rows, positions, cov6, truths)
         return positions, cov6, truths
+
+    def pending(self, t: float) -> tuple[Any, ...] | None:
+        """What ``stacked`` at ``t`` still has to predict, for a caller that makes the
+        prediction in its own compiled call (``recorder.Recorder.record_batch``): ``(X, P, F,
+        Q, predict)``, the shared arrays and, if ``predict``, the constant-velocity
+        transition and noise every filter is to be predicted with (the banks' step counts
+        already moved to ``t``: the prediction ``predict_together`` would make in one call);
+        banks predicted otherwise are predicted here, then ``predict`` is False. None: no
+        shared arrays (``stacked`` gathers them itself)."""
+        shared = self._shared
+        if shared is None:
+            return None
+        X, P = shared
+        if self._predicts:
+            banks = self._filled
+            if self._alike and EstimatorBank.level(banks):
+                first = banks[0]  # (_predict_rows, without its call)
+                target = int(math.floor(t / first.dt + 1e-9))
+                n = target - first._steps
+                if n > 0:
+                    F, Q = first._fq(n)
+                    for bank in banks:
+                        bank._steps = target
+                    return X, P, F, Q, True
+            else:
+                EstimatorBank.predict_together(banks, t, X, P, alike=self._alike)
+        return X, P, _NO_FQ, _NO_FQ, False
 
     def _predicted(self, t: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """The shared arrays, each bank predicted to t as ``estimates`` does it (neighbours

@@ -18,7 +18,9 @@ kept on the gains) and the kernels, each one call for every agent or filter at o
 - ``track_and_advance``: ``planner_references`` then ``advance_plant``, the fleet's control
   period in one call;
 - ``gauss_markov``: a block of the navigation errors' recursion (``navigation.py``);
-- ``sample_rows``: one output period's rows of states.parquet (``recorder.py``);
+- ``sample_rows``: one output period's rows of states.parquet (``recorder.py``), and
+  ``record_sample``, the whole record (the estimates' prediction, their gathering and the
+  rows) in one call;
 - ``plan_slots``: a paper agent's slots from its formation view (``behaviour/paper.py``);
 - ``gather_estimates``: a record's stacked estimates and truths, and ``known_positions``,
   what an agent knows of every agent's position at a plan (``behaviour/paper.py``);
@@ -61,7 +63,8 @@ __all__ = ["LawConstants", "advance_plant", "closed_loop_call", "closed_loop_pre
            "gauss_markov", "joseph_update", "kernel_args", "known_positions",
            "law_constants", "linear_predict", "moving_setpoints", "packed_law", "patterns",
            "plan_slots", "planner_references", "plant_step", "predict_closed_loop",
-           "rows_differ", "sample_rows", "track_and_advance", "track_fix", "warm_up"]
+           "record_sample", "rows_differ", "sample_rows", "track_and_advance", "track_fix",
+           "warm_up"]
 
 _F64 = NDArray[np.float64]
 
@@ -522,11 +525,31 @@ def gather_estimates(X: _F64, P: _F64, x: _F64, rows: NDArray[np.intp], position
 
 
 @_jit
+def record_sample(X: _F64, P: _F64, F: _F64, Q: _F64, predict: bool, x: _F64, ref: _F64,
+                  rows: NDArray[np.intp], tx: float, ty: float, tz: float, yaw: float,
+                  speed: float, vz: float, out: _F64, positions: _F64, cov6: _F64,
+                  truths: _F64) -> None:
+    """A record of the fleet in one call (``recorder.Recorder.record_batch``): if
+    ``predict``, ``linear_predict`` of the filters ``X``, ``P`` with ``F`` and ``Q``; then
+    ``gather_estimates`` of them into ``positions``, ``cov6`` and ``truths``, and
+    ``sample_rows`` of the states ``x`` and set-points ``ref`` with the target's floats into
+    ``out``. The three kernels' arithmetic, called in turn: the same bits as the three calls."""
+    if predict:
+        linear_predict(X, P, F, Q)
+    gather_estimates(X, P, x, rows, positions, cov6, truths)
+    sample_rows(x, ref, tx, ty, tz, yaw, speed, vz, out)
+
+
+@_jit
 def linear_predict(X: _F64, P: _F64, F: _F64, Q: _F64) -> None:
     """``x = F x``, ``P = F P F' + Q`` for every filter of a bank in place: ``X`` (m, d, 1),
     ``P`` (m, d, d) (the constant-velocity bank's prediction, ``estimation/bank.py``; what
     filterpy's ``predict`` computes, each sum in ascending order of its index)."""
     m, d = X.shape[0], X.shape[1]
+    tau = _cv_step(F)
+    if tau == tau:  # F is [[I, tau I], [0, I]]: its nonzero terms only
+        _cv_predict(X, P, tau, Q)
+        return
     xn, FP = np.empty((d, 1)), np.empty((d, d))
     for i in range(m):
         _mm(F, X[i], xn)
@@ -534,6 +557,52 @@ def linear_predict(X: _F64, P: _F64, F: _F64, Q: _F64) -> None:
         _mm(F, P[i], FP)
         _mm(FP, F.T, P[i])
         P[i] += Q
+
+
+@_jit
+def _cv_step(F: _F64) -> float:
+    """``tau`` if ``F`` (d, d), d even, is the constant-velocity transition
+    ``[[I, tau I], [0, I]]`` (``estimation.motion.constant_velocity_FQ``), else NaN."""
+    d = F.shape[0]
+    h = d // 2
+    if d == 0 or d != 2 * h or F.shape[1] != d:
+        return math.nan
+    tau = F[0, h]
+    for r in range(d):
+        for c in range(d):
+            want = 1.0 if r == c else (tau if c == r + h else 0.0)
+            if F[r, c] != want:
+                return math.nan
+    return tau
+
+
+@_jit
+def _cv_predict(X: _F64, P: _F64, tau: float, Q: _F64) -> None:
+    """``linear_predict`` with ``F = [[I, tau I], [0, I]]``: the same sums without their
+    terms of an exact zero (``_mm`` sums from +0.0 in ascending order; a term ``0 * v`` is
+    +-0, which leaves a sum that is nonzero or +0.0 as it is, and a sum from +0.0 is never
+    -0.0; a term ``1 * v`` is ``v``): the same bits for finite states and covariances, in a
+    fifth of the multiplications. (An infinite entry would give NaN in the full product and
+    not here.)"""
+    m, d = X.shape[0], X.shape[1]
+    h = d // 2
+    FP = np.empty((d, d))
+    for i in range(m):
+        x, p = X[i], P[i]
+        for r in range(h):
+            x[r, 0] = (0.0 + x[r, 0]) + tau * x[r + h, 0]
+        for r in range(h, d):
+            x[r, 0] = 0.0 + x[r, 0]
+        for c in range(d):  # F P
+            for r in range(h):
+                FP[r, c] = (0.0 + p[r, c]) + tau * p[r + h, c]
+            for r in range(h, d):
+                FP[r, c] = 0.0 + p[r, c]
+        for r in range(d):  # (F P) F' + Q
+            for c in range(h):
+                p[r, c] = ((0.0 + FP[r, c]) + FP[r, c + h] * tau) + Q[r, c]
+            for c in range(h, d):
+                p[r, c] = (0.0 + FP[r, c]) + Q[r, c]
 
 
 @_jit
@@ -1746,6 +1815,10 @@ def warm_up(c: LawConstants) -> None:
                np.empty(3))
     joseph_update(np.zeros((2, 1)), np.eye(2), np.zeros(1), np.ones((1, 2)), np.eye(1))
     linear_predict(np.zeros((2, 6, 1)), np.zeros((2, 6, 6)), np.eye(6), np.eye(6))
+    for d in (6, 12):
+        record_sample(np.zeros((1, d, 1)), np.zeros((1, d, d)), np.eye(d), np.eye(d), True, x,
+                      x, np.zeros(1, dtype=np.intp), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+                      np.empty((3, 16)), np.empty((1, 3)), np.empty((1, 6)), np.empty((1, 3)))
     track_fix(np.zeros((1, 6, 1)), np.eye(6)[None].copy(), np.eye(6), np.eye(6), True,
               np.zeros(3), np.eye(6)[:3].copy(), np.eye(3))
     rows_differ(np.zeros((2, 3), dtype=np.int64), np.zeros((2, 3), dtype=np.int64),
