@@ -80,12 +80,25 @@ class _Deferred:
 
     def __exit__(self, *exc: object) -> None:
         _loop.deferred -= 1
-        if _loop.pending and _loop.deferred == 0:
-            _loop.pending = False
-            raise RunInterrupted
+        if _loop.pending:
+            end_deferred()
 
 
 _DEFERRED = _Deferred()
+
+run_loop = _loop
+"""This thread's run-loop state, for a block at every output period that defers interrupts
+inline, without the context manager's calls (``trace.tables.TableSink.sample_parts``):
+``run_loop.deferred += 1``, then in its ``finally`` ``run_loop.deferred -= 1`` and, if
+``run_loop.pending``, :func:`end_deferred`. Elsewhere use :func:`interrupts_deferred`."""
+
+
+def end_deferred() -> None:
+    """The end of a deferred block (its count already taken back) when an interrupt waits:
+    raise RunInterrupted if it was the outermost."""
+    if _loop.pending and _loop.deferred == 0:
+        _loop.pending = False
+        raise RunInterrupted
 
 
 def interrupts_deferred() -> contextlib.AbstractContextManager[None]:

@@ -29,7 +29,7 @@ import pandas as pd
 from numpy.typing import NDArray
 
 from acomms_sim.outdir import PART_MARK
-from acomms_sim.world import interrupts_deferred
+from acomms_sim.world import end_deferred, run_loop
 
 if TYPE_CHECKING:
     import pyarrow.parquet as pq
@@ -269,6 +269,7 @@ class TableSink:
         codes = {c: k for k, c in enumerate(self._id_dtype.categories)}
         # a sample's rows (the vehicles, then the target) sorted by id
         self._perm = np.array(sorted(range(len(order)), key=lambda k: order[k]), dtype=int)
+        self._sample_len = len(self._perm)  # rows a sample adds to states.parquet
         self._sample_codes = np.array([codes[order[k]] for k in self._perm], dtype=np.int64)
         self._static_codes = np.array([codes[a] for a in self.statics], dtype=np.int64)
         self._static_rows = np.array([[*p, *[0.0] * 9, *[np.nan] * 4]
@@ -307,16 +308,23 @@ class TableSink:
         """``sample`` of a sample given as its parts: ``rows`` (``Sample.rows``), ``stacked``
         and ``estimates`` (what ``agent.recorder.Recorder.record_stacked`` calls, without
         making the ``Sample``)."""
-        with interrupts_deferred():
+        # interrupts deferred (``world.interrupts_deferred``) inline: the context manager's
+        # three calls were 2 % of paper-fig6's run (docs/performance.md, eleventh pass)
+        loop = run_loop
+        loop.deferred += 1
+        try:
+            samples = self._samples
             # the newest sample stays gathered: the static rows at the end may sort among it
-            if (len(self._samples) + 1) * (len(self._perm)) > self.group_rows:
+            if (len(samples) + 1) * self._sample_len > self.group_rows:
                 with system_memory_pool():
-                    self._write_states(self._samples)
-                self._samples = []
-            self._samples.append((t, rows))
-            if stacked is not None and stacked[0].rows:
-                self._stacked.append((t, *stacked))
-                self._block_rows += stacked[0].rows
+                    self._write_states(samples)
+                self._samples = samples = []
+            samples.append((t, rows))
+            if stacked is not None:
+                k = stacked[0].rows
+                if k:
+                    self._stacked.append((t, *stacked))
+                    self._block_rows += k
             for block in estimates:
                 if len(block[1]):
                     self._blocks.append((t, *block))
@@ -324,6 +332,10 @@ class TableSink:
             if self._block_rows >= self.group_rows:
                 with system_memory_pool():
                     self._write_estimates()
+        finally:
+            loop.deferred -= 1
+            if loop.pending:
+                end_deferred()
 
     def formation(self, t: float, agreed: bool) -> None:
         if self.formation_acc is not None:

@@ -128,6 +128,36 @@ def test_a_signal_inside_a_deferred_block_stops_the_run_when_the_block_ends(make
             raise RunInterrupted
 
 
+def test_an_interrupt_during_a_row_group_stops_the_run_when_the_record_ends(
+        tmp_path, monkeypatch):
+    # the table sink defers interrupts inline (not through interrupts_deferred): an interrupt
+    # asked for while a row group of states.parquet is being written (as a signal handler
+    # would) lets the write and the rest of that record finish, then stops the run there
+    monkeypatch.setattr(tables, "GROUP_ROWS", 50)  # 12 samples of 4 rows a group
+    done: list[str] = []
+    write_states = tables.TableSink._write_states
+
+    def interrupted_write(self, samples, end=None):  # type: ignore[no-untyped-def]
+        if end is None and not done:
+            interrupt_if_stepping()
+            done.append("asked")
+        write_states(self, samples, end)
+        if done == ["asked"]:
+            done.append("written")
+
+    monkeypatch.setattr(tables.TableSink, "_write_states", interrupted_write)
+    s = resolve_dropouts(acomms_sim.load_scenario("paper-fig5", SHORT))
+    res = acomms_sim.run(s, tmp_path / "run")
+    assert done == ["asked", "written"] and res.metrics["interrupted"] is True
+    # the first group is written when the 13th sample comes (at 1.2 s): the run stops there,
+    # that sample recorded with its estimates
+    assert res.metrics["runtime"]["sim_time_s"] == pytest.approx(1.2)
+    states = pd.read_parquet(tmp_path / "run" / "states.parquet")
+    estimates = pd.read_parquet(tmp_path / "run" / "estimates.parquet")
+    assert states["t"].max() == pytest.approx(1.2) and estimates["t"].max() == pytest.approx(1.2)
+    assert len(states) == 4 * 13 and len(estimates) == 6 * 13
+
+
 def test_sigint_leaves_valid_tables(tmp_path):
     # the CLI, interrupted once a fleet's run is under way: exit 130, both tables readable,
     # sampled up to where the run stopped, and metrics.json has the formation figures
