@@ -541,3 +541,18 @@ def test_record_sample_is_the_three_kernels():
     # the truths are the subjects' rows of x, the target's row the floats (its set-point NaN)
     assert got[3].tolist() == x[rows, :3].tolist()
     assert got[0][3, :3].tolist() == [1.0, 2.0, -10.0] and np.isnan(got[0][3, 12:]).all()
+
+
+def test_rhs_sums_each_row_in_term_order_rows_listed_in_any_order():
+    # three terms w * f[a] f[b] f[c] f[d] into rows 1, 0, 1 (a row that comes back later):
+    # factors f[0] = 2, f[1] = 3, f[2] = 5, f[19] = 1 (the padding); input rates b add to rows
+    # 6..11. Row 1: 0.5 * 2 * 3 + 4 * 5 = 23; row 0: 3 * 2 * 2 * 5 = 60; row 6: b[0] = 7
+    f = np.ones(20)
+    f[:3] = 2.0, 3.0, 5.0
+    weight = np.array([0.5, 3.0, 4.0])
+    row = np.array([1, 0, 1], dtype=np.int64)
+    gathers = np.array([[0, 0, 2], [1, 0, 19], [19, 2, 19], [19, 19, 19]], dtype=np.int64)
+    b = np.array([7.0, 0.0, 0.0, 0.0, 0.0, -1.0])
+    out = np.full(12, np.nan)
+    C._rhs_from(b, weight, row, gathers, f, out)
+    assert out.tolist() == [60.0, 23.0, *[0.0] * 4, 7.0, 0.0, 0.0, 0.0, 0.0, -1.0]

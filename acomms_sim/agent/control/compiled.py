@@ -221,14 +221,25 @@ def _rhs(x: _F64, b: _F64, term_weight: _F64, term_row: NDArray[np.int64],
 @_jit
 def _rhs_from(b: _F64, term_weight: _F64, term_row: NDArray[np.int64],
               gathers: NDArray[np.int64], f: _F64, out: _F64) -> None:
-    """``_rhs`` with the state's factors ``f`` (``_factors``) already computed."""
+    """``_rhs`` with the state's factors ``f`` (``_factors``) already computed.
+
+    Each row's sum is kept in a register while its terms come in turn (``polynomial_form``
+    lists them row by row) and stored when the row changes: the same additions in the same
+    order as ``out[row] += ...`` term by term, without a store and a load between each two
+    (the sum's chain through memory was most of this function's time)."""
     for i in range(12):
         out[i] = 0.0
+    row, acc = 0, 0.0
     for t in range(term_weight.shape[0]):
         prod = f[gathers[0, t]] * f[gathers[1, t]]
         prod *= f[gathers[2, t]]
         prod *= f[gathers[3, t]]
-        out[term_row[t]] += term_weight[t] * prod
+        r = term_row[t]
+        if r != row:
+            out[row] = acc
+            row, acc = r, out[r]
+        acc += term_weight[t] * prod
+    out[row] = acc
     for i in range(6):
         out[6 + i] += b[i]
 
@@ -814,11 +825,18 @@ def advance_plant(x: _F64, ref: _F64, ff_in: _F64, use_ff: bool, offset: _F64,
     vehicles, as ``integrators.advance``).
     """
     n, m = x.shape[0], thrust_out.shape[1]
-    z, parts = np.empty(15), np.empty(2 * m)
-    f, ff, tau = np.empty(20), np.empty(m), np.empty(6)
-    b = np.empty((n, 6))
-    k1 = np.empty((n, 12))
-    seen = np.empty(12)
+    # the scratch arrays as views of one allocation (fourteen allocations were a tenth of
+    # this kernel's time at three vehicles)
+    work = np.empty(113 + 3 * m + 18 * n)
+    z, parts = work[:15], work[15:15 + 2 * m]
+    o = 15 + 2 * m
+    f, ff, tau = work[o:o + 20], work[o + 20:o + 20 + m], work[o + 20 + m:o + 26 + m]
+    o += 26 + m
+    seen, xs, k2, k3, k4, kk = (work[o:o + 12], work[o + 12:o + 24], work[o + 24:o + 36],
+                                work[o + 36:o + 48], work[o + 48:o + 60], work[o + 60:o + 72])
+    o += 72
+    b = work[o:o + 6 * n].reshape((n, 6))
+    k1 = work[o + 6 * n:o + 18 * n].reshape((n, 12))
     worst = 0.0
     for i in range(n):
         if use_ff:
@@ -838,7 +856,8 @@ def advance_plant(x: _F64, ref: _F64, ff_in: _F64, use_ff: bool, offset: _F64,
     if substeps < 1:
         substeps = _steps(worst, dt, MAX_STABLE_LAMBDA_H if rk4 else MAX_EULER_LAMBDA_H)
     h = dt / substeps
-    _integrate(x, b, k1, h, substeps, rk4, x_out, term_weight, term_row, gathers, f)
+    _integrate_with(x, b, k1, h, substeps, rk4, x_out, term_weight, term_row, gathers, f, xs,
+                    k2, k3, k4, kk)
 
 
 @_jit
@@ -885,9 +904,18 @@ def track_and_advance(x: _F64, ref: _F64, slot: _F64, vel: _F64, face: _F64, t: 
 def _integrate(x: _F64, b: _F64, k1: _F64, h: float, substeps: int, rk4: bool, x_out: _F64,
                term_weight: _F64, term_row: NDArray[np.int64], gathers: NDArray[np.int64],
                f: _F64) -> None:
-    n = x.shape[0]
     xs, k2, k3, k4 = np.empty(12), np.empty(12), np.empty(12), np.empty(12)
-    kk = np.empty(12)
+    _integrate_with(x, b, k1, h, substeps, rk4, x_out, term_weight, term_row, gathers, f, xs,
+                    k2, k3, k4, np.empty(12))
+
+
+@_jit
+def _integrate_with(x: _F64, b: _F64, k1: _F64, h: float, substeps: int, rk4: bool,
+                    x_out: _F64, term_weight: _F64, term_row: NDArray[np.int64],
+                    gathers: NDArray[np.int64], f: _F64, xs: _F64, k2: _F64, k3: _F64,
+                    k4: _F64, kk: _F64) -> None:
+    """``_integrate`` with its scratch vectors (12,) given."""
+    n = x.shape[0]
     half, sixth = 0.5 * h, h / 6.0
     for i in range(n):
         for c in range(12):
