@@ -157,6 +157,9 @@ class Fleet:
         if len(kinds) == 1:
             self._estimate_batch = kinds[0].batch_estimates(self.behaviours)
         self._batch_stacked = getattr(self._estimate_batch, "stacked", None)
+        # every agent's target fixes at once, likewise (a class method, ``batch_fixes``)
+        fixes = getattr(kinds[0], "batch_fixes", None) if len(kinds) == 1 else None
+        self._fix_batch: Any = fixes(self.behaviours) if fixes is not None else None
         self._batch_pending = getattr(self._estimate_batch, "pending", None)
         if self._estimate_batch is not None:
             subjects = self._estimate_batch.subjects
@@ -276,9 +279,15 @@ class Fleet:
 
     # -- each tick --------------------------------------------------------------------------
     def _ping(self, t: float) -> None:
-        x, err = self.plant.x, self.navigation.err
-        relative = self.pinger.relative(t, x[:, :3])
-        world = (x[:, :3] + err) + relative  # each at its navigated position
+        x = self.plant.x
+        n = len(x)
+        relative, world = np.empty((n, 3)), np.empty((n, 3))
+        # each fix relative to the vehicle, and the target's position from its navigated one
+        self.pinger.fixes(t, x, self.navigation.err, relative, world)
+        batch = self._fix_batch
+        if batch is not None:  # (every agent's on_target_fix at once)
+            batch.update(t, world)
+            return
         for i, (rel, pos) in enumerate(zip(relative, world, strict=True)):
             self.behaviours[i].on_target_fix(self.contexts[i], TargetFix(t, rel, pos))
 

@@ -12,6 +12,7 @@ target's motion (``acomms_sim.target``).
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from filterpy.kalman import KalmanFilter
@@ -35,6 +36,7 @@ class Pinger:
 
     def __init__(self, target: TargetPath, noise_m: float, rng: np.random.Generator) -> None:
         self.target, self.noise_m, self.rng = target, noise_m, rng
+        self._fixes: Any = None  # compiled.target_fixes, imported on first use
 
     def relative(self, t: float, true_positions: NDArray[np.float64]) -> NDArray[np.float64]:
         """Each vehicle's fix at ``t``, a row each (n, 3): the target relative to its true
@@ -43,6 +45,83 @@ class Pinger:
         # one draw of (n, 3): the same numbers, in the same order, as n draws of 3
         noise = self.rng.normal(0.0, self.noise_m, (len(true_positions), 3))
         return (tpos - true_positions) + noise
+
+    def fixes(self, t: float, x: NDArray[np.float64], err: NDArray[np.float64],
+              rel: NDArray[np.float64], world: NDArray[np.float64]) -> None:
+        """``relative(t, x[:, :3])`` into ``rel`` (n, 3), and into ``world`` (n, 3) where each
+        vehicle puts the target, ``(x[:, :3] + err) + rel`` from its navigated position (the
+        true states ``x`` (n, 12), the navigation errors ``err`` (n, 3)): the same draw and the
+        same arithmetic, in one compiled call (``compiled.target_fixes``)."""
+        floats = getattr(self.target, "state_floats", None)
+        if floats is not None:
+            tx, ty, tz = floats(t)[:3]
+        else:
+            tx, ty, tz = self.target.state(t)[0].tolist()
+        noise = self.rng.normal(0.0, self.noise_m, (len(x), 3))
+        if self._fixes is None:
+            from acomms_sim.agent.control.compiled import target_fixes
+
+            self._fixes = target_fixes
+        self._fixes(x, err, tx, ty, tz, noise, rel, world)
+
+
+class TrackerBatch:
+    """Every agent's ``TargetTracker`` updated at a ping in one compiled call
+    (``PaperAgent.batch_fixes``, the fleet's pinger): their filters bound to one pair of
+    arrays; when they all stand at the same time (the fleet's trackers do at every ping: each
+    is predicted only to a ping or to a plan at a tick before it), one prediction interval,
+    so one ``F`` and ``Q`` for all (``compiled.track_fixes``: each filter's arithmetic as its
+    own ``update``, the same bits); otherwise each ``update`` in turn.
+
+    Parameters
+    ----------
+    trackers : list of TargetTracker
+        Of the same process noise and one shared ``fq_cache`` (``batch`` checks).
+    """
+
+    def __init__(self, trackers: list[TargetTracker]) -> None:
+        self.trackers = trackers
+        self.X = np.concatenate([tr._X for tr in trackers])
+        self.P = np.concatenate([tr._P for tr in trackers])
+        for i, tr in enumerate(trackers):
+            tr.bind(self.X[i:i + 1], self.P[i:i + 1])
+        self.H = np.ascontiguousarray(trackers[0].kf.H, dtype=np.float64)
+        self.R = np.ascontiguousarray([tr.kf.R for tr in trackers], dtype=np.float64)
+        from acomms_sim.agent.control.compiled import track_fixes
+
+        self._kernel = track_fixes
+
+    @staticmethod
+    def batch(trackers: list[TargetTracker]) -> TrackerBatch | None:
+        """A batch of ``trackers``, if they can be one: at least two, one process noise, one
+        ``F, Q`` cache and one measurement matrix."""
+        if len(trackers) < 2:
+            return None
+        first = trackers[0]
+        if any(tr.q != first.q or tr._fq is not first._fq
+               or not np.array_equal(tr.kf.H, first.kf.H) for tr in trackers):
+            return None
+        return TrackerBatch(trackers)
+
+    def update(self, t: float, Z: NDArray[np.float64]) -> None:
+        """Each tracker's ``update(t, Z[i])`` (``Z`` (n, 3): the fixes' world positions)."""
+        trackers = self.trackers
+        first = trackers[0]
+        t0 = first.t
+        for tr in trackers:
+            if tr.t != t0:
+                for tr, z in zip(trackers, Z, strict=True):
+                    tr.update(t, z)
+                return
+        dt = t - t0
+        if dt > 0:
+            F, Q = first._fq_of(dt)
+            self._kernel(self.X, self.P, F, Q, True, Z, self.H, self.R)
+            for tr in trackers:
+                tr.t = t
+        else:
+            F, Q = first._still
+            self._kernel(self.X, self.P, F, Q, False, Z, self.H, self.R)
 
 
 class TargetTracker:
@@ -94,6 +173,14 @@ class TargetTracker:
             fq = self._fq[key] = constant_velocity_FQ(dt, self.q)
         self._last_dt, self._last_fq = dt, fq
         return fq
+
+    def bind(self, X: NDArray[np.float64], P: NDArray[np.float64]) -> None:
+        """Keep the filter in ``X`` (1, 6, 1) and ``P`` (1, 6, 6) from now on (views into a
+        ``TrackerBatch``'s arrays): the current values copied over."""
+        X[...] = self._X
+        P[...] = self._P
+        self._X, self._P = X, P
+        self.kf.x, self.kf.P = X[0], P[0]
 
     def predict_to(self, t: float) -> None:
         """Predict the track to ``t`` (nothing if it is there already)."""

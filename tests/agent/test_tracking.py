@@ -1,6 +1,7 @@
 """The target tracker: filterpy's constant-velocity Kalman filter, compiled in place."""
 
 import numpy as np
+import pytest
 from filterpy.kalman import KalmanFilter
 
 from acomms_sim.agent.estimation.motion import constant_velocity_FQ
@@ -80,3 +81,94 @@ def test_a_fix_is_the_prediction_then_the_joseph_update_bit_for_bit():
     X3, P3 = X.copy(), P.copy()
     track_fix(X3, P3, F, Q, False, X[0, :3, 0].copy(), H, R)
     assert np.array_equal(X3, X)
+
+
+def test_a_batch_of_trackers_is_each_trackers_update_bit_for_bit():
+    # three trackers sharing one F, Q cache: fixes at the same times through the batch (one
+    # compiled call a ping) against three trackers updated one by one; then one tracker
+    # predicted ahead (to a plan) and the batch falls back to each update
+    from acomms_sim.agent.tracking import TrackerBatch
+
+    rng = np.random.default_rng(3)
+    starts = rng.normal(0.0, 5.0, (3, 3))
+    cache: dict = {}
+    batched = [TargetTracker(s, 0.13, 0.05, cache) for s in starts]
+    alone = [TargetTracker(s, 0.13, 0.05, {}) for s in starts]
+    batch = TrackerBatch.batch(batched)
+    assert batch is not None
+    assert TrackerBatch.batch(batched[:1]) is None  # one alone: nothing to batch
+    assert TrackerBatch.batch([*batched[:2], TargetTracker(starts[2], 0.13, 0.07, cache)]) is None
+    assert TrackerBatch.batch([*batched[:2], TargetTracker(starts[2], 0.13, 0.05, {})]) is None
+    for k in range(1, 30):
+        t = 0.7 * k
+        if k == 20:  # one tracker predicted ahead of the others, within the next interval
+            for group in (batched, alone):
+                group[1].estimate(t - 0.3)
+        Z = rng.normal(0.0, 5.0, (3, 3))
+        batch.update(t, Z)
+        for tr, z in zip(alone, Z, strict=True):
+            tr.update(t, z)
+        for a, b in zip(batched, alone, strict=True):
+            assert a.kf.x.tobytes() == b.kf.x.tobytes() and a.kf.P.tobytes() == b.kf.P.tobytes()
+            assert a.t == b.t == t
+    # the trackers' filters are views of the batch's arrays
+    assert all(np.shares_memory(tr.kf.P, batch.P) for tr in batched)
+
+
+def test_a_fix_at_the_trackers_time_by_hand():
+    # no prediction (the fix at the track's time): per axis P = 1, R = 1, so the gain on the
+    # position is K = 1 / (1 + 1) = 1/2: x = 0 + (z - 0) / 2; Joseph form P = (1 - K)^2 1 + K^2 R
+    # = 1/2; the velocity's gain K_v = P_pv / (P + R) = 0 (no correlation yet): it stays 0
+    from acomms_sim.agent.tracking import TrackerBatch
+
+    cache: dict = {}
+    trackers = [TargetTracker(np.zeros(3), 1.0, 0.05, cache) for _ in range(2)]
+    batch = TrackerBatch.batch(trackers)
+    assert batch is not None
+    batch.update(0.0, np.array([[2.0, 4.0, 6.0], [-2.0, 0.0, 8.0]]))
+    assert trackers[0].kf.x[:, 0].tolist() == [1.0, 2.0, 3.0, 0.0, 0.0, 0.0]
+    assert trackers[1].kf.x[:, 0].tolist() == [-1.0, 0.0, 4.0, 0.0, 0.0, 0.0]
+    assert np.diag(trackers[0].kf.P).tolist() == [0.5, 0.5, 0.5, 1.0, 1.0, 1.0]
+
+
+def test_the_pingers_fixes_are_its_relative_fixes_and_the_navigated_sum():
+    from acomms_sim.agent.tracking import Pinger
+    from acomms_sim.target import segments_path
+
+    target = segments_path((1.0, 2.0, -10.0), [(100.0, 0.5, 30.0, 1.0)])
+    x, err = np.random.default_rng(1).normal(0.0, 10.0, (4, 12)), np.full((4, 3), 0.25)
+    a, b = (Pinger(target, 0.3, np.random.default_rng(9)) for _ in range(2))
+    rel, world = np.empty((4, 3)), np.empty((4, 3))
+    a.fixes(42.0, x, err, rel, world)
+    want = b.relative(42.0, x[:, :3])
+    assert rel.tobytes() == want.tobytes()
+    assert world.tobytes() == ((x[:, :3] + err) + want).tobytes()
+    # by hand: the target's true position is the fix plus the vehicle's true position, less the
+    # noise (of standard deviation 0.3 m: within 2 m)
+    tpos, _ = target.state(42.0)
+    assert np.abs((rel + x[:, :3]) - tpos).max() < 2.0
+
+
+@pytest.mark.filterwarnings("ignore::acomms_sim.scenario.ScenarioWarning")
+def test_a_fleet_fixes_through_the_batch_with_the_same_bits(monkeypatch):
+    # paper-fig6 for 20 s: the pinger's 21 fixes through the batch, then the same run with each
+    # agent's on_target_fix: the same tables
+    import acomms_sim
+    from acomms_sim.agent.behaviour.paper import PaperAgent
+    from acomms_sim.agent.tracking import TrackerBatch
+
+    s = acomms_sim.load_scenario("paper-fig6", overrides=["duration=20"])
+    calls = []
+    update = TrackerBatch.update
+    monkeypatch.setattr(TrackerBatch, "update",
+                        lambda self, t, Z: (calls.append(t), update(self, t, Z)))
+    batched = acomms_sim.run(s)
+    assert calls == [float(k) for k in range(21)]
+    monkeypatch.setattr(PaperAgent, "batch_fixes", classmethod(lambda cls, agents: None))
+    each = acomms_sim.run(s)
+    assert len(calls) == 21
+    for a, b in ((batched.states(), each.states()), (batched.estimates(), each.estimates())):
+        assert a.equals(b)
+        for c in a.columns:
+            if a[c].dtype.kind == "f":
+                assert a[c].to_numpy().tobytes() == b[c].to_numpy().tobytes(), c

@@ -61,7 +61,7 @@ from acomms_sim.agent.estimation.closed_loop import (
 from acomms_sim.agent.formation import scoring
 from acomms_sim.agent.formation.base import Assignment
 from acomms_sim.agent.planner import moving_setpoint
-from acomms_sim.agent.tracking import TargetTracker
+from acomms_sim.agent.tracking import TargetTracker, TrackerBatch
 from acomms_sim.agent.worker import Job, cores, worker
 
 _COV6_ROWS, _COV6_COLS = np.array([0, 1, 2, 0, 0, 1]), np.array([0, 1, 2, 1, 2, 2])
@@ -239,6 +239,16 @@ class PaperAgent(Behaviour):
         """Every paper agent's ``estimates`` at once (``PaperEstimates``)."""
         paper = [a for a in agents if isinstance(a, PaperAgent)]
         return PaperEstimates(paper) if len(paper) == len(agents) else None
+
+    @classmethod
+    def batch_fixes(cls, agents: list[Behaviour]) -> TrackerBatch | None:
+        """Every paper agent's ``on_target_fix`` at once, when all are paper agents that keep
+        its meaning (a tracker update at the fix's world position): their trackers as one
+        ``TrackerBatch``, updated with the fixes' world positions (n, 3)."""
+        if not all(isinstance(a, PaperAgent)
+                   and type(a).on_target_fix is PaperAgent.on_target_fix for a in agents):
+            return None
+        return TrackerBatch.batch([a.tracker for a in agents])  # type: ignore[attr-defined]
 
     @classmethod
     def batch_service(cls, agents: list[Behaviour]) -> ClosedLoopPredictor | None:

@@ -27,7 +27,8 @@ kept on the gains) and the kernels, each one call for every agent or filter at o
 - ``joseph_update``, ``delayed_update`` (and ``delayed_update_row``), ``linear_predict``: the
   estimators' measurement update and the constant-velocity prediction
   (``estimation/bank.py``), and ``track_fix``, the target tracker's prediction and update in
-  one call (``tracking.py``).
+  one call (``tracking.py``), ``track_fixes`` for all the trackers at a ping and
+  ``target_fixes``, the pinger's fixes.
 
 Not here: the readable numpy forms, which are the specification (``lqr.lqr_thrust``,
 ``rigid_body.rhs``, ``integrators.advance``, ``estimation.closed_loop.closed_loop_step`` with its
@@ -63,8 +64,8 @@ __all__ = ["LawConstants", "advance_plant", "closed_loop_call", "closed_loop_pre
            "gauss_markov", "joseph_update", "kernel_args", "known_positions",
            "law_constants", "linear_predict", "moving_setpoints", "packed_law", "patterns",
            "plan_slots", "planner_references", "plant_step", "predict_closed_loop",
-           "record_sample", "rows_differ", "sample_rows", "track_and_advance", "track_fix",
-           "warm_up"]
+           "record_sample", "rows_differ", "sample_rows", "target_fixes", "track_and_advance",
+           "track_fix", "track_fixes", "warm_up"]
 
 _F64 = NDArray[np.float64]
 
@@ -771,6 +772,33 @@ def track_fix(X: _F64, P: _F64, F: _F64, Q: _F64, predict: bool, z: _F64, H: _F6
     for c in range(k):
         y[c] = z[c] - X[0, c, 0]
     joseph_update(X[0], P[0], y, H, R)
+
+
+@_jit
+def track_fixes(X: _F64, P: _F64, F: _F64, Q: _F64, predict: bool, Z: _F64, H: _F64,
+                R: _F64) -> None:
+    """``track_fix`` of every filter ``i`` of ``X`` (n, d, 1), ``P`` (n, d, d) with the one
+    ``F`` and ``Q``, the fix ``Z[i]`` (n, k) and the noise ``R[i]`` (n, k, k) (the trackers of a
+    fleet at a ping, all at the same time, ``tracking.TrackerBatch``): their arithmetic filter
+    by filter, so the same bits as one call each."""
+    for i in range(X.shape[0]):
+        track_fix(X[i:i + 1], P[i:i + 1], F, Q, predict, Z[i], H, R[i])
+
+
+@_jit
+def target_fixes(x: _F64, err: _F64, tx: float, ty: float, tz: float, noise: _F64,
+                 rel: _F64, world: _F64) -> None:
+    """The pinger's fixes (``tracking.Pinger.fixes``): each vehicle's fix relative to its true
+    position, ``rel = (target - x[:, :3]) + noise``, and where it puts the target from its
+    navigated position, ``world = (x[:, :3] + err) + rel`` (numpy's arithmetic element by
+    element, for the target at ``tx ty tz``, the states ``x`` (n, 12), the navigation errors
+    ``err`` (n, 3) and the noise (n, 3))."""
+    for i in range(x.shape[0]):
+        rel[i, 0] = (tx - x[i, 0]) + noise[i, 0]
+        rel[i, 1] = (ty - x[i, 1]) + noise[i, 1]
+        rel[i, 2] = (tz - x[i, 2]) + noise[i, 2]
+        for c in range(3):
+            world[i, c] = (x[i, c] + err[i, c]) + rel[i, c]
 
 
 @_jit
@@ -1849,6 +1877,10 @@ def warm_up(c: LawConstants) -> None:
                       np.empty((3, 16)), np.empty((1, 3)), np.empty((1, 6)), np.empty((1, 3)))
     track_fix(np.zeros((1, 6, 1)), np.eye(6)[None].copy(), np.eye(6), np.eye(6), True,
               np.zeros(3), np.eye(6)[:3].copy(), np.eye(3))
+    track_fixes(np.zeros((2, 6, 1)), np.tile(np.eye(6), (2, 1, 1)), np.eye(6), np.eye(6), True,
+                np.zeros((2, 3)), np.eye(6)[:3].copy(), np.tile(np.eye(3), (2, 1, 1)))
+    target_fixes(x, np.zeros((2, 3)), 0.0, 0.0, 0.0, np.zeros((2, 3)), np.empty((2, 3)),
+                 np.empty((2, 3)))
     rows_differ(np.zeros((2, 3), dtype=np.int64), np.zeros((2, 3), dtype=np.int64),
                 np.zeros(2, dtype=np.bool_))
     for n in (6, 12):
