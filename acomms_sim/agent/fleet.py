@@ -228,9 +228,14 @@ class Fleet:
 
     def message_of(self, agent: str) -> Callable[[float], PositionMessage]:
         """What ``agent`` broadcasts at ``t``: its navigated position, stamped ``t``."""
+        i, plant, navigation = self.index[agent], self.plant, self.navigation
+
         def message(t: float) -> PositionMessage:
-            x, y, z = self.nav_position(agent).tolist()  # (the floats of float(p[k]))
-            return PositionMessage(t, x, y, z)
+            # nav_position's sums as floats: the true position from the plant's list (made
+            # once a step, the channel reads it too) plus the error, without numpy's calls
+            px, py, pz = plant.positions()[i]
+            ex, ey, ez = navigation.err[i].tolist()
+            return PositionMessage(t, px + ex, py + ey, pz + ez)
         return message
 
     def receiver(self, agent: str) -> Callable[[Packet, Any, RxRecord], None]:

@@ -58,19 +58,29 @@ class Planner:
         n = len(x0)
         self.params = params
         self.force_map = force_to_thrust(params)
-        self.ref = np.array(x0, dtype=np.float64)
+        # ref, slot, vel, face, t0 and lead as views of one array (``packed``), which the
+        # fleet's control period hands its compiled call as one argument (each array
+        # argument of a numba call costs its own unboxing)
+        self.packed = np.zeros(23 * n)
+        """``ref``, ``slot``, ``vel``, ``face``, ``t0`` and ``lead``, flattened one after
+        the other (``compiled.track_and_advance``); each is a view of it, written in place."""
+        views = np.split(self.packed, np.cumsum([12 * n, 3 * n, 3 * n, 3 * n, n]))
+        self.ref = views[0].reshape((n, 12))
         """The references (n, 12) the autopilots track now."""
-        self.slot = self.ref[:, :3].copy()
-        self.vel = np.zeros((n, 3))
-        self.face = np.array(face0, dtype=np.float64)
+        self.ref[...] = x0
+        self.slot = views[1].reshape((n, 3))
+        self.slot[...] = self.ref[:, :3]
+        self.vel = views[2].reshape((n, 3))
+        self.face = views[3].reshape((n, 3))
+        self.face[...] = face0
         self.yaw = np.full(n, np.nan)  # a fixed yaw (NaN: face ``face``)
         self.fixed_yaw = False
         """Whether any vehicle holds a fixed yaw (``update_at`` then sets it after the
         references: ``plant.Plant.track_and_advance`` leaves such a period to the two calls).
         Read it, do not set it (``command`` does). Plain attributes, this and ``lead``, not
         properties: the fleet reads both every control period."""
-        self.t0 = np.zeros((n, 1))  # when each set-point was commanded
-        self.lead = np.zeros(n)
+        self.t0 = views[4].reshape((n, 1))  # when each set-point was commanded
+        self.lead = views[5]
         """How long each set-point has moved at the last update (n,), s (written in place)."""
         # compiled (imported here: numba takes a moment to import, which importing the
         # agent package should not pay)

@@ -116,8 +116,7 @@ class Plant:
         x = self.x
         x_next = np.empty(x.shape)  # (x is C-ordered float64: empty_like's work, in half)
         floats, ints = self._packed
-        self._tracking(x, planner.ref, planner.slot, planner.vel, planner.face, t, planner.t0,
-                       planner.lead, nav_err, float(dt),
+        self._tracking(x, planner.packed, t, nav_err, float(dt),
                        0 if self.substeps is None else int(self.substeps), True, x_next,
                        floats, ints)
         return x_next

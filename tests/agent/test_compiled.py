@@ -556,3 +556,24 @@ def test_rhs_sums_each_row_in_term_order_rows_listed_in_any_order():
     out = np.full(12, np.nan)
     C._rhs_from(b, weight, row, gathers, f, out)
     assert out.tolist() == [60.0, 23.0, *[0.0] * 4, 7.0, 0.0, 0.0, 0.0, 0.0, -1.0]
+
+
+def test_the_planners_arrays_are_views_of_its_packed_array_in_order():
+    # two vehicles: ref (2, 12) at 0..23, slot, vel, face (2, 3) at 24..29, 30..35, 36..41,
+    # t0 (2, 1) at 42..43, lead (2,) at 44..45; the start values copied in
+    from acomms_sim.agent.planner import Planner
+
+    x0 = np.arange(24, dtype=float).reshape(2, 12)
+    face0 = np.array([[7.0, 8.0, 9.0], [-1.0, -2.0, -3.0]])
+    p = Planner(x0, face0, P)
+    assert p.packed.shape == (46,)
+    assert p.packed[:24].tolist() == list(range(24))
+    assert p.packed[24:30].tolist() == [0.0, 1.0, 2.0, 12.0, 13.0, 14.0]  # the start positions
+    assert p.packed[30:36].tolist() == [0.0] * 6
+    assert p.packed[36:42].tolist() == [7.0, 8.0, 9.0, -1.0, -2.0, -3.0]
+    p.command(1, np.array([1.0, 2.0, 3.0]), np.array([0.5, 0.0, 0.0]), None, None, 4.0)
+    p.update_at(6.0, x0)
+    assert p.packed[27:30].tolist() == [1.0, 2.0, 3.0] and p.packed[33:36].tolist() == [0.5, 0, 0]
+    assert p.packed[42:46].tolist() == [0.0, 4.0, 6.0, 2.0]  # t0, then lead = 6 - t0
+    assert p.ref[1, :2].tolist() == [2.0, 2.0]  # 1 + 0.5 x 2 s, 2
+    assert p.packed[12:14].tolist() == [2.0, 2.0]

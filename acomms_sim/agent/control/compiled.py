@@ -911,18 +911,27 @@ def _unpacked(floats: _F64, ints: NDArray[np.int64]) -> tuple[Any, ...]:
 
 
 @_jit
-def track_and_advance(x: _F64, ref: _F64, slot: _F64, vel: _F64, face: _F64, t: float,
-                      t0: _F64, lead: _F64, offset: _F64, dt: float, substeps: int, rk4: bool,
-                      x_out: _F64, floats: _F64, ints: NDArray[np.int64]) -> None:
+def track_and_advance(x: _F64, planned: _F64, t: float, offset: _F64, dt: float,
+                      substeps: int, rk4: bool, x_out: _F64, floats: _F64,
+                      ints: NDArray[np.int64]) -> None:
     """A control period of the fleet in one call (``plant.Plant.track_and_advance``):
-    ``planner_references`` at ``t`` into ``ref``, then ``advance_plant`` of ``x`` toward it
-    with the drag feed-forward computed from it and the navigation error ``offset``, the law
-    as ``packed_law`` packs it (the thrust is not kept). The two kernels' arithmetic, called
-    in turn: the same bits as the two calls."""
+    ``planner_references`` at ``t`` into the references, then ``advance_plant`` of ``x``
+    toward them with the drag feed-forward computed from them and the navigation error
+    ``offset``, the law as ``packed_law`` packs it (the thrust is not kept). ``planned``: the
+    planner's ``ref`` (n, 12), ``slot``, ``vel``, ``face`` (n, 3 each), ``t0`` (n, 1) and
+    ``lead`` (n,) one after the other (``planner.Planner.packed``). The two kernels'
+    arithmetic, called in turn: the same bits as the two calls."""
     (split, ff_map, drag, allocation, minv, term_weight, term_row, gathers, rate,
      limits) = _unpacked(floats, ints)
+    n = x.shape[0]
+    ref = planned[:12 * n].reshape((n, 12))
+    slot = planned[12 * n:15 * n].reshape((n, 3))
+    vel = planned[15 * n:18 * n].reshape((n, 3))
+    face = planned[18 * n:21 * n].reshape((n, 3))
+    t0 = planned[21 * n:22 * n].reshape((n, 1))
+    lead = planned[22 * n:23 * n]
     planner_references(ref, slot, vel, face, t, t0, lead, x)
-    thrust = np.empty((x.shape[0], allocation.shape[1]))  # (also the unread feed-forward)
+    thrust = np.empty((n, allocation.shape[1]))  # (also the unread feed-forward)
     advance_plant(x, ref, thrust, False, offset, True, dt, substeps, rk4, x_out, thrust,
                   split, ff_map, drag, allocation, minv, term_weight, term_row, gathers, rate,
                   limits)
@@ -1844,9 +1853,10 @@ def warm_up(c: LawConstants) -> None:
     x = np.zeros((2, 12))
     for rk4 in (True, False):
         plant_step(x, x.copy(), c, 0.05, None, rk4)
-        track_and_advance(x, x.copy(), np.zeros((2, 3)), np.zeros((2, 3)), np.ones((2, 3)),
-                          0.0, np.zeros((2, 1)), np.zeros(2), np.zeros((2, 3)), 0.05, 0, rk4,
-                          np.empty_like(x), *packed_law(c))
+        planned = np.zeros(46)
+        planned[36:42] = 1.0  # (the faces: one metre off the slots)
+        track_and_advance(x, planned, 0.0, np.zeros((2, 3)), 0.05, 0, rk4, np.empty_like(x),
+                          *packed_law(c))
         plant_step(x, x.copy(), c, 0.05, None, rk4, position_offset=np.zeros((2, 3)))
         plant_step(x, x.copy(), c, 0.05, None, rk4, np.zeros((2, c.allocation.shape[1])),
                    np.zeros((2, 3)))
