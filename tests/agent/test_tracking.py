@@ -172,3 +172,20 @@ def test_a_fleet_fixes_through_the_batch_with_the_same_bits(monkeypatch):
         for c in a.columns:
             if a[c].dtype.kind == "f":
                 assert a[c].to_numpy().tobytes() == b[c].to_numpy().tobytes(), c
+
+
+def test_agents_that_change_what_a_fix_does_are_not_batched():
+    from acomms_sim.agent.behaviour.base import Behaviour
+    from acomms_sim.agent.behaviour.paper import PaperAgent
+
+    class Own(PaperAgent):
+        def on_target_fix(self, ctx, fix):  # type: ignore[no-untyped-def]
+            pass
+
+    cache: dict = {}
+    agents = [object.__new__(PaperAgent), object.__new__(PaperAgent), object.__new__(Own)]
+    for a in agents:
+        a.tracker = TargetTracker(np.zeros(3), 0.1, 0.05, cache)
+    assert PaperAgent.batch_fixes(agents[:2]) is not None
+    assert PaperAgent.batch_fixes(agents) is None
+    assert Behaviour.batch_fixes(agents) is None  # the default: each agent's on_target_fix

@@ -399,6 +399,15 @@ class Behaviour:
         default): it asks each agent."""
         return None
 
+    @classmethod
+    def batch_fixes(cls, agents: list[Behaviour]) -> Any:
+        """``on_target_fix`` of every agent at once, for a run whose agents are all of this
+        class (called once, with the agents in agent order): an object whose ``update(t,
+        world)`` the pinger then calls with every fix's world position (n, 3) instead of
+        calling each agent's ``on_target_fix`` (``PaperAgent``'s: its trackers as one
+        ``tracking.TrackerBatch``). None (the default): each agent's ``on_target_fix``."""
+        return None
+
 
 @runtime_checkable
 class BatchService(Protocol):
