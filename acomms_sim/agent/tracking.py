@@ -109,9 +109,9 @@ class TrackerBatch:
         first = trackers[0]
         t0 = first.t
         for tr in trackers:
-            if tr.t != t0:
-                for tr, z in zip(trackers, Z, strict=True):
-                    tr.update(t, z)
+            if tr.t != t0:  # (one was predicted ahead: each on its own)
+                for each, z in zip(trackers, Z, strict=True):
+                    each.update(t, z)
                 return
         dt = t - t0
         if dt > 0:

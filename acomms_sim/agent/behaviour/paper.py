@@ -65,8 +65,8 @@ from acomms_sim.agent.tracking import TargetTracker, TrackerBatch
 from acomms_sim.agent.worker import Job, cores, worker
 
 _COV6_ROWS, _COV6_COLS = np.array([0, 1, 2, 0, 0, 1]), np.array([0, 1, 2, 1, 2, 2])
-_NO_FQ = np.zeros((0, 0))  # ``PaperEstimates.pending``'s F and Q when nothing is to predict
 """The upper triangle of a position covariance: xx, yy, zz, xy, xz, yz."""
+_NO_FQ = np.zeros((0, 0))  # ``PaperEstimates.pending``'s F and Q when nothing is to predict
 
 
 @dataclass(frozen=True)

@@ -593,9 +593,9 @@ def _cv_predict(X: _F64, P: _F64, tau: float, Q: _F64) -> None:
     """``linear_predict`` with ``F = [[I, tau I], [0, I]]``: the same sums without their
     terms of an exact zero (``_mm`` sums from +0.0 in ascending order; a term ``0 * v`` is
     +-0, which leaves a sum that is nonzero or +0.0 as it is, and a sum from +0.0 is never
-    -0.0; a term ``1 * v`` is ``v``): the same bits for finite states and covariances, in a
-    fifth of the multiplications. (An infinite entry would give NaN in the full product and
-    not here.)"""
+    -0.0; a term ``1 * v`` is ``v``): the same bits for finite states and covariances, with
+    39 multiplications a filter of six states instead of 468. (An infinite entry would give
+    NaN in the full product and not here.)"""
     m, d = X.shape[0], X.shape[1]
     h = d // 2
     FP = np.empty((d, d))
@@ -853,8 +853,8 @@ def advance_plant(x: _F64, ref: _F64, ff_in: _F64, use_ff: bool, offset: _F64,
     vehicles, as ``integrators.advance``).
     """
     n, m = x.shape[0], thrust_out.shape[1]
-    # the scratch arrays as views of one allocation (fourteen allocations were a tenth of
-    # this kernel's time at three vehicles)
+    # the scratch arrays (this kernel's and _integrate's) as views of one allocation:
+    # thirteen allocations cost some 0.2 us of its 4.4 at three vehicles
     work = np.empty(113 + 3 * m + 18 * n)
     z, parts = work[:15], work[15:15 + 2 * m]
     o = 15 + 2 * m
