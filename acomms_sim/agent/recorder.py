@@ -220,6 +220,17 @@ class Recorder:
     def _rows(self, t: float, x: NDArray[np.float64], ref: NDArray[np.float64]
               ) -> NDArray[np.float64]:
         """The sample's rows (``Sample.rows``)."""
+        px, py, pz, yaw, speed, vz = self._target_row(t)
+        rows = np.empty((len(x) + 1, 16))
+        # x and ref's x y z yaw side by side, then the target's row (see ``Sample``), in one
+        # compiled call (five numpy assignments: this method 6.7-7.0 -> 4.6-5.1 us at three
+        # agents, docs/performance.md)
+        self._sample_rows(x, ref, px, py, pz, yaw, speed, vz, rows)
+        return rows
+
+    def _target_row(self, t: float) -> tuple[float, float, float, float, float, float]:
+        """The target's floats in its states row: x, y, z, the yaw of its velocity (0 at
+        rest), its horizontal speed (as u) and its vertical speed (as w)."""
         floats = self._target_floats
         if floats is not None:  # (the same floats, without the arrays of ``state``)
             px, py, pz, vx, vy, vz = floats(t)
@@ -228,13 +239,7 @@ class Recorder:
             px, py, pz = tpos.tolist()
             vx, vy, vz = tvel.tolist()
         speed = math.hypot(vx, vy)
-        yaw = math.atan2(vy, vx) if speed > 0 else 0.0
-        rows = np.empty((len(x) + 1, 16))
-        # x and ref's x y z yaw side by side, then the target's row (see ``Sample``), in one
-        # compiled call (five numpy assignments: this method 6.7-7.0 -> 4.6-5.1 us at three
-        # agents, docs/performance.md)
-        self._sample_rows(x, ref, px, py, pz, yaw, speed, vz, rows)
-        return rows
+        return px, py, pz, math.atan2(vy, vx) if speed > 0 else 0.0, speed, vz
 
     def record_stacked(self, t: float, x: NDArray[np.float64], ref: NDArray[np.float64],
                        layout: EstimateLayout, positions: NDArray[np.float64],
@@ -260,18 +265,15 @@ class Recorder:
         The prediction, the estimates, their truths and the sample's rows in one compiled call
         (``compiled.record_sample``: the same bits as ``stacked`` then ``record_stacked``),
         handed to a sink that takes parts. False, and nothing done, if this recorder cannot
-        (its sink takes whole samples, its target has no ``state_floats``, or ``pending`` gives
-        None): the caller records as before."""
+        (its sink takes whole samples, or ``pending`` gives None): the caller records as
+        before."""
         parts = getattr(self.sink, "sample_parts", None)
-        floats = self._target_floats
-        if parts is None or floats is None:
+        if parts is None:
             return False
         work = pending(t)
         if work is None:
             return False
-        px, py, pz, vx, vy, vz = floats(t)
-        speed = math.hypot(vx, vy)
-        yaw = math.atan2(vy, vx) if speed > 0 else 0.0
+        px, py, pz, yaw, speed, vz = self._target_row(t)
         X, P, F, Q, predict = work
         m = len(X)
         out = np.empty((len(x) + 1, 16))

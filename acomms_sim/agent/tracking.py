@@ -12,7 +12,6 @@ target's motion (``acomms_sim.target``).
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import numpy as np
 from filterpy.kalman import KalmanFilter
@@ -36,7 +35,11 @@ class Pinger:
 
     def __init__(self, target: TargetPath, noise_m: float, rng: np.random.Generator) -> None:
         self.target, self.noise_m, self.rng = target, noise_m, rng
-        self._fixes: Any = None  # compiled.target_fixes, imported on first use
+        self._floats = getattr(target, "state_floats", None)
+        # compiled (imported here: importing the agent package should not load numba)
+        from acomms_sim.agent.control.compiled import target_fixes
+
+        self._fixes = target_fixes
 
     def relative(self, t: float, true_positions: NDArray[np.float64]) -> NDArray[np.float64]:
         """Each vehicle's fix at ``t``, a row each (n, 3): the target relative to its true
@@ -52,16 +55,12 @@ class Pinger:
         vehicle puts the target, ``(x[:, :3] + err) + rel`` from its navigated position (the
         true states ``x`` (n, 12), the navigation errors ``err`` (n, 3)): the same draw and the
         same arithmetic, in one compiled call (``compiled.target_fixes``)."""
-        floats = getattr(self.target, "state_floats", None)
+        floats = self._floats
         if floats is not None:
             tx, ty, tz = floats(t)[:3]
         else:
             tx, ty, tz = self.target.state(t)[0].tolist()
         noise = self.rng.normal(0.0, self.noise_m, (len(x), 3))
-        if self._fixes is None:
-            from acomms_sim.agent.control.compiled import target_fixes
-
-            self._fixes = target_fixes
         self._fixes(x, err, tx, ty, tz, noise, rel, world)
 
 

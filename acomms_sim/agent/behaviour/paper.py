@@ -24,7 +24,6 @@ Each paper agent (the paper's Sections III-B/C, Algorithm 1; docs/agents.md):
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Generator
 from dataclasses import dataclass, field
 from typing import Any
@@ -530,14 +529,9 @@ class PaperEstimates:
         if self._predicts:
             banks = self._filled
             if self._alike and EstimatorBank.level(banks):
-                first = banks[0]  # (_predict_rows, without its call)
-                target = int(math.floor(t / first.dt + 1e-9))
-                n = target - first._steps
-                if n > 0:
-                    F, Q = first._fq(n)
-                    for bank in banks:
-                        bank._steps = target
-                    return X, P, F, Q, True
+                fq = EstimatorBank.advance_rows(banks, t)  # (_predict_rows, without its call)
+                if fq is not None:
+                    return X, P, fq[0], fq[1], True
             else:
                 EstimatorBank.predict_together(banks, t, X, P, alike=self._alike)
         return X, P, _NO_FQ, _NO_FQ, False

@@ -884,8 +884,8 @@ def advance_plant(x: _F64, ref: _F64, ff_in: _F64, use_ff: bool, offset: _F64,
     if substeps < 1:
         substeps = _steps(worst, dt, MAX_STABLE_LAMBDA_H if rk4 else MAX_EULER_LAMBDA_H)
     h = dt / substeps
-    _integrate_with(x, b, k1, h, substeps, rk4, x_out, term_weight, term_row, gathers, f, xs,
-                    k2, k3, k4, kk)
+    _integrate(x, b, k1, h, substeps, rk4, x_out, term_weight, term_row, gathers, f, xs, k2, k3,
+               k4, kk)
 
 
 @_jit
@@ -940,18 +940,9 @@ def track_and_advance(x: _F64, planned: _F64, t: float, offset: _F64, dt: float,
 @_jit
 def _integrate(x: _F64, b: _F64, k1: _F64, h: float, substeps: int, rk4: bool, x_out: _F64,
                term_weight: _F64, term_row: NDArray[np.int64], gathers: NDArray[np.int64],
-               f: _F64) -> None:
-    xs, k2, k3, k4 = np.empty(12), np.empty(12), np.empty(12), np.empty(12)
-    _integrate_with(x, b, k1, h, substeps, rk4, x_out, term_weight, term_row, gathers, f, xs,
-                    k2, k3, k4, np.empty(12))
-
-
-@_jit
-def _integrate_with(x: _F64, b: _F64, k1: _F64, h: float, substeps: int, rk4: bool,
-                    x_out: _F64, term_weight: _F64, term_row: NDArray[np.int64],
-                    gathers: NDArray[np.int64], f: _F64, xs: _F64, k2: _F64, k3: _F64,
-                    k4: _F64, kk: _F64) -> None:
-    """``_integrate`` with its scratch vectors (12,) given."""
+               f: _F64, xs: _F64, k2: _F64, k3: _F64, k4: _F64, kk: _F64) -> None:
+    """``advance_plant``'s integration of every vehicle from ``x`` with its first stage
+    ``k1`` into ``x_out``; ``xs``, ``k2``, ``k3``, ``k4`` and ``kk`` (12,) its scratch."""
     n = x.shape[0]
     half, sixth = 0.5 * h, h / 6.0
     for i in range(n):

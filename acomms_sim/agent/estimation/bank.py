@@ -252,17 +252,28 @@ class EstimatorBank:
                       P: NDArray[np.float64]) -> None:
         """``predict_to(t)`` of constant-velocity banks at one step count whose filters are
         the rows ``X``, ``P``: one call."""
+        fq = EstimatorBank.advance_rows(banks, t)
+        if fq is not None:
+            banks[0]._linear_predict(X, P, *fq)
+
+    @staticmethod
+    def advance_rows(banks: Sequence[EstimatorBank], t: float
+                     ) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
+        """The transition and noise ``(F, Q)`` that predict constant-velocity banks at one
+        step count to ``t`` (the last grid point at or before it), their step counts moved
+        there; the caller makes the prediction (``_predict_rows``, or the recorder's one
+        compiled call through ``PaperEstimates.pending``). None: nothing to predict."""
         if not banks:
-            return
+            return None
         first = banks[0]
         target = int(math.floor(t / first.dt + 1e-9))
         n = target - first._steps
         if n <= 0:
-            return
-        F, Q = first._fq(n)
-        first._linear_predict(X, P, F, Q)
+            return None
+        fq = first._fq(n)
         for bank in banks:
             bank._steps = target
+        return fq
 
     def apply_step(self, x_next: NDArray[np.float64], F: NDArray[np.float64]) -> None:
         """One closed-loop prediction of every filter: ``x = f(x)`` given as ``x_next`` (m, 12)
