@@ -196,6 +196,9 @@ def unpack_fields(fields: tuple[MessageField, ...], data: bytes,
 
 _MISSING = object()
 
+_POSITION_NAMES = ("t", "x", "y", "z")
+"""``PositionMessage``'s fields, in order (``CompactEncoding.decode``'s fast path)."""
+
 
 POSITION_FIELDS: tuple[FieldSpec, ...] = (
     FieldSpec("t", 0.0, 86_400.0, 0.01),        # s: a day of time stamps at 10 ms
@@ -242,6 +245,7 @@ class CompactEncoding:
     _get: Any = field(init=False, repr=False, compare=False, default=None)
     _pad: int = field(init=False, repr=False, compare=False, default=0)
     _size: int = field(init=False, repr=False, compare=False, default=0)
+    _names: tuple[str, ...] = field(init=False, repr=False, compare=False, default=())
 
     def __post_init__(self) -> None:
         bits = tuple(f.bits for f in self.fields)
@@ -254,6 +258,7 @@ class CompactEncoding:
                 (f.minimum, f.maximum, f.resolution, b)
                 for f, b in zip(self.fields, bits, strict=True)))
             object.__setattr__(self, "_get", operator.attrgetter(*(f.name for f in self.fields)))
+        object.__setattr__(self, "_names", tuple(f.name for f in self.fields))
         object.__setattr__(self, "_pad", -sum(bits) % 8)
         object.__setattr__(self, "_size", (sum(bits) + 7) // 8)
 
@@ -290,6 +295,20 @@ class CompactEncoding:
         return pack_fields(self.fields, message, self._bits)
 
     def decode(self, data: bytes) -> PositionMessage:
+        plan = self._plan
+        if len(plan) == 4 and len(data) >= self._size and self._names == _POSITION_NAMES:
+            # unpack_fields for the own-position message, the same arithmetic inline: the
+            # word without its padding, each field's code from the last, minimum + code *
+            # resolution
+            word = int.from_bytes(data[:self._size], "big") >> self._pad
+            (la, _, ra, ba), (lb, _, rb, bb), (lc, _, rc, bc), (ld, _, rd, bd) = plan
+            z = ld + (word & ((1 << bd) - 1)) * rd
+            word >>= bd
+            y = lc + (word & ((1 << bc) - 1)) * rc
+            word >>= bc
+            x = lb + (word & ((1 << bb) - 1)) * rb
+            word >>= bb
+            return PositionMessage(la + (word & ((1 << ba) - 1)) * ra, x, y, z)
         return PositionMessage(**unpack_fields(self.fields, data, self._bits))
 
 

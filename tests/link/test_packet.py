@@ -12,11 +12,13 @@ from acomms_sim.link.packet import (
     POSITION_FIELDS,
     CompactEncoding,
     EncodingError,
+    FieldSpec,
     Float64Encoding,
     Packet,
     PositionMessage,
     frame_payload,
     pack_fields,
+    unpack_fields,
 )
 
 
@@ -82,3 +84,28 @@ def test_compact_encode_fast_path_is_pack_fields():
     assert enc.encode(ints) == pack_fields(enc.fields, ints)
     with pytest.raises(EncodingError, match="field 'x' = 6000.0 is outside"):
         enc.encode(PositionMessage(1.0, 6000.0, 0.0, 0.0))
+
+
+def test_compact_decode_fast_path_is_unpack_fields():
+    # the bytes of the encode test above, decoded by hand: 1234 * 0.01 = 12.34 s, -5000 +
+    # 500100 * 0.01 = 1.0, -5000 + 499800 * 0.01 = -2.0, -1000 + 99000 * 0.01 = -10.0 (each
+    # minimum + code * resolution, as FieldSpec.value), the padding and any trailing bytes
+    # ignored
+    enc = CompactEncoding()
+    word = ((((1234 << 20) | 500100) << 20 | 499800) << 17 | 99000) << 7
+    data = word.to_bytes(11, "big")
+    m = enc.decode(data + b"\xff")
+    assert (m.t, m.x, m.y, m.z) == (0.0 + 1234 * 0.01, -5000.0 + 500100 * 0.01,
+                                    -5000.0 + 499800 * 0.01, -1000.0 + 99000 * 0.01)
+    assert m == PositionMessage(**unpack_fields(enc.fields, data))
+    assert all(type(v) is float for v in (m.t, m.x, m.y, m.z))
+    # every code at its extremes, and a short payload's error, as unpack_fields
+    for code in (0, 1, (1 << 81) - 1):
+        data = (code << 7).to_bytes(11, "big")
+        assert enc.decode(data) == PositionMessage(**unpack_fields(enc.fields, data))
+    with pytest.raises(EncodingError, match="needs 11 bytes, got 10"):
+        enc.decode(data[:10])
+    # four fields of other names are not the position message's: unpack_fields' path
+    named = CompactEncoding(fields=tuple(FieldSpec(n, 0.0, 1.0, 0.5) for n in "txyw"))
+    with pytest.raises(TypeError, match="'w'"):
+        named.decode(b"\x00")
