@@ -340,6 +340,7 @@ class Fleet:
         ping_at = record_at = 0.0  # the next of each: pings * ping_period, ...
         end = s.duration + 1e-9
         services, wakes, plans = self.services, self._wakes.entries, self._plans
+        tocks = [tock for tock in (getattr(s, "tock", None) for s in services) if tock]
         planner, plant, navigation = self.planner, self.plant, self.navigation
         # the clock's next tick without an event when nothing comes before it (a world's
         # CountingEnvironment; a plain or real-time environment: always the event)
@@ -367,6 +368,8 @@ class Fleet:
             if plans:
                 self.recorder.plans(t, plans)
                 plans.clear()  # (the contexts append to this list)
+            for tock in tocks:
+                tock(k, t)
             # the references at t and the plant's step in one call where it can (the step
             # taken after the record, which reads the states before it: the same bits)
             x_next = plant.track_and_advance(planner, navigation.err, t, dt)

@@ -125,3 +125,39 @@ def test_cores_reads_the_environment(monkeypatch: pytest.MonkeyPatch, threads: s
         assert worker.cores() == 1
     else:
         assert worker.cores() == expected
+
+
+def test_the_ticks_plans_are_in_the_workers_inputs(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    # The next step is handed to the worker once the behaviours woken at the tick have run
+    # (ClosedLoopPredictor.tock): a plan made at a tick does not make its filters predicted
+    # again. With every reception lost (no EKF update between ticks either), nothing is: each
+    # filter step is the worker's or made at the step, (40 / 0.05 - 1) steps of six filters.
+    monkeypatch.setattr(paper, "AHEAD_MIN_FILTERS", 0)
+    sets = ["duration=40", "comms.loss={kind: bernoulli, p: 1.0}"]
+    two = _run(tmp_path / "two", "2", monkeypatch, sets)
+    one = _run(tmp_path / "one", "1", monkeypatch, sets)
+    assert two is not None and one is None
+    assert two.redone == 0 and two.reused > 0
+    assert two.reused + two.here == 799 * 6
+    assert filecmp.cmp(tmp_path / "one" / "trace.jsonl", tmp_path / "two" / "trace.jsonl",
+                       shallow=False)
+    for table in ("states", "estimates"):
+        pd.testing.assert_frame_equal(pd.read_parquet(tmp_path / "one" / f"{table}.parquet"),
+                                      pd.read_parquet(tmp_path / "two" / f"{table}.parquet"),
+                                      check_exact=True)
+    # handed over at once after the step instead (before the tick's plans), the plans'
+    # filters are predicted again: the agents did plan meanwhile
+    tick = paper.ClosedLoopPredictor.tick
+
+    def tick_then_start(self, k, t):  # type: ignore[no-untyped-def]
+        tick(self, k, t)
+        if self.ahead is not None and k % self.every == 0 and k > 0:
+            self.ahead.start((k + self.every) * self.control_dt)
+
+    monkeypatch.setattr(paper.ClosedLoopPredictor, "tick", tick_then_start)
+    monkeypatch.setattr(paper.ClosedLoopPredictor, "tock", lambda self, k, t: None)
+    early = _run(tmp_path / "early", "2", monkeypatch, sets)
+    assert early is not None and early.redone > 0
+    assert filecmp.cmp(tmp_path / "one" / "trace.jsonl", tmp_path / "early" / "trace.jsonl",
+                       shallow=False)

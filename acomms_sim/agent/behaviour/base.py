@@ -416,7 +416,9 @@ class BatchService(Protocol):
 
     def tick(self, k: int, t: float) -> None:
         """Called at every control tick ``k`` (time ``t``), before the sensors and the
-        behaviours."""
+        behaviours. A service may also have ``tock(k, t)`` (optional): called later in the
+        tick, once the behaviours woken at it have run (their plans made), before the
+        plant's step and the record."""
         ...
 
 

@@ -315,8 +315,13 @@ class ClosedLoopPredictor:
     def tick(self, k: int, t: float) -> None:
         if k % self.every == 0 and k > 0:
             self.predict(t)
-            if self.ahead is not None:  # the next step, at the fleet's next tick's time
-                self.ahead.start((k + self.every) * self.control_dt)
+
+    def tock(self, k: int, t: float) -> None:
+        # the next step on the other core, started at the end of the tick: the plans the
+        # behaviours made at it are in its inputs (started at once after the step, as
+        # before, each plan's filters were predicted again: 5 % of them at 24 agents)
+        if self.ahead is not None and k % self.every == 0 and k > 0:
+            self.ahead.start((k + self.every) * self.control_dt)
 
     def predict(self, t: float) -> None:
         """Every filter of every agent from ``t - predict_step_s`` to ``t``."""
