@@ -340,7 +340,8 @@ class Fleet:
         ping_at = record_at = 0.0  # the next of each: pings * ping_period, ...
         end = s.duration + 1e-9
         services, wakes, plans = self.services, self._wakes.entries, self._plans
-        tocks = [tock for tock in (getattr(s, "tock", None) for s in services) if tock]
+        tocks = [tock for tock in (getattr(s, "tock", None) for s in services)
+                 if tock is not None]
         planner, plant, navigation = self.planner, self.plant, self.navigation
         # the clock's next tick without an event when nothing comes before it (a world's
         # CountingEnvironment; a plain or real-time environment: always the event)

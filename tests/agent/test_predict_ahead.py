@@ -130,9 +130,10 @@ def test_cores_reads_the_environment(monkeypatch: pytest.MonkeyPatch, threads: s
 def test_the_ticks_plans_are_in_the_workers_inputs(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     # The next step is handed to the worker once the behaviours woken at the tick have run
-    # (ClosedLoopPredictor.tock): a plan made at a tick does not make its filters predicted
-    # again. With every reception lost (no EKF update between ticks either), nothing is: each
-    # filter step is the worker's or made at the step, (40 / 0.05 - 1) steps of six filters.
+    # (ClosedLoopPredictor.tock, that is _hand_over): a plan made at a tick does not make its
+    # filters predicted again. With every reception lost (no EKF update between ticks
+    # either), nothing is: each filter step is the worker's or made at the step, (40 / 0.05 -
+    # 1) steps of six filters.
     monkeypatch.setattr(paper, "AHEAD_MIN_FILTERS", 0)
     sets = ["duration=40", "comms.loss={kind: bernoulli, p: 1.0}"]
     two = _run(tmp_path / "two", "2", monkeypatch, sets)
@@ -156,7 +157,7 @@ def test_the_ticks_plans_are_in_the_workers_inputs(
             self.ahead.start((k + self.every) * self.control_dt)
 
     monkeypatch.setattr(paper.ClosedLoopPredictor, "tick", tick_then_start)
-    monkeypatch.setattr(paper.ClosedLoopPredictor, "tock", lambda self, k, t: None)
+    monkeypatch.setattr(paper.ClosedLoopPredictor, "_hand_over", lambda self, k, t: None)
     early = _run(tmp_path / "early", "2", monkeypatch, sets)
     assert early is not None and early.redone > 0
     assert filecmp.cmp(tmp_path / "one" / "trace.jsonl", tmp_path / "early" / "trace.jsonl",

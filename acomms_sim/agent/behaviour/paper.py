@@ -26,7 +26,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Generator
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import simpy
@@ -311,17 +311,20 @@ class ClosedLoopPredictor:
         self.control_dt = agents[0].control_dt
         self.ahead = (PredictAhead(self) if self.law is not None and total >= AHEAD_MIN_FILTERS
                       and cores() >= 2 else None)
+        self.tock: Callable[[int, float], None] | None = (
+            self._hand_over if self.ahead is not None else None)
+        """``BatchService.tock``: only with a worker (the fleet calls nothing otherwise)."""
 
     def tick(self, k: int, t: float) -> None:
         if k % self.every == 0 and k > 0:
             self.predict(t)
 
-    def tock(self, k: int, t: float) -> None:
-        # the next step on the other core, started at the end of the tick: the plans the
-        # behaviours made at it are in its inputs (started at once after the step, as
-        # before, each plan's filters were predicted again: 5 % of them at 24 agents)
-        if self.ahead is not None and k % self.every == 0 and k > 0:
-            self.ahead.start((k + self.every) * self.control_dt)
+    def _hand_over(self, k: int, t: float) -> None:
+        """``tock``: the next step to the other core once the tick's behaviours have run, so
+        that the plans they made at it are in its inputs (handed over at once after the step,
+        each plan's filters were predicted again: 5 % of the filter steps at 24 agents)."""
+        if k % self.every == 0 and k > 0:
+            cast(PredictAhead, self.ahead).start((k + self.every) * self.control_dt)
 
     def predict(self, t: float) -> None:
         """Every filter of every agent from ``t - predict_step_s`` to ``t``."""
