@@ -84,7 +84,8 @@ _PURE_ENCODINGS = (CompactEncoding, Float64Encoding)
 the receptions of its packet (``Channel._decode``)."""
 
 NOISE_BLOCK = 3 * 256
-"""Payload noise draws taken from the channel's stream at once (``Channel._decode``)."""
+"""Standard normal draws for the payload noise taken from the channel's stream at once
+(``Channel._decode``)."""
 
 
 class Reception:
@@ -319,9 +320,8 @@ class Channel:
         # asked at every reception, as before
         self._decoded: dict[bytes, PositionMessage] = {}
         self.payload_noise_std = math.sqrt(payload_noise_var)
-        self._noise: list[float] = []  # (_decode's draws, a block at a time)
+        self._noise: list[float] = []  # (_decode's standard draws, a block at a time)
         self._noise_at = 0
-        self._noise_std = 0.0
         self.rng = rng if rng is not None else np.random.default_rng(0)
         self.receivers: dict[str, Receiver] = {}
         """Per node: gets each delivered own-position packet, decoded (the agents)."""
@@ -1042,13 +1042,14 @@ class Channel:
             m = self.encoding.decode(packet.payload)
         s = self.payload_noise_std
         if s > 0.0:
-            # the draws in blocks: the same values, in the same order, as three at a time
-            # (numpy's normal fills its output one draw after another); the channel's stream
-            # is its own, so nothing else draws between
-            noise, k = self._noise, self._noise_at
-            if k + 3 > len(noise) or self._noise_std != s:
-                noise = self._noise = self.rng.normal(0.0, s, NOISE_BLOCK).tolist()
-                self._noise_std, k = s, 0
+            # the standard draws in blocks: the same values, in the same order, as three at
+            # a time (numpy's normal fills its output one draw after another, each 0.0 + s *
+            # a standard draw); the channel's stream is its own, so nothing else draws between
+            z, k = self._noise, self._noise_at
+            if k + 3 > len(z):
+                z = self._noise = self.rng.standard_normal(NOISE_BLOCK).tolist()
+                k = 0
             self._noise_at = k + 3
-            m = PositionMessage(m.t, m.x + noise[k], m.y + noise[k + 1], m.z + noise[k + 2])
+            m = PositionMessage(m.t, m.x + (0.0 + s * z[k]), m.y + (0.0 + s * z[k + 1]),
+                                m.z + (0.0 + s * z[k + 2]))
         return m

@@ -69,7 +69,8 @@ def test_a_plugin_encoding_is_asked_each_time() -> None:
 def test_noise_drawn_in_blocks_is_three_at_a_time() -> None:
     # the draws a block at a time are the values numpy gives three at a time from the same
     # stream, in order (normal fills its output one draw after another); a block runs out
-    # after NOISE_BLOCK / 3 receptions and the next is drawn
+    # after NOISE_BLOCK / 3 receptions and the next is drawn; the standard deviation is read
+    # at each reception
     import numpy as np
 
     from acomms_sim.link.channel import NOISE_BLOCK
@@ -80,7 +81,9 @@ def test_noise_drawn_in_blocks_is_three_at_a_time() -> None:
     same = np.random.default_rng(7)
     m = ch.encoding.encode(packet_module.PositionMessage(1.0, 2.0, 3.0, -4.0))
     pkt = packet_module.Packet(1, "auv1", "position", m, 12)
-    for _ in range(NOISE_BLOCK // 3 + 5):
+    for i in range(NOISE_BLOCK // 3 + 5):
+        if i == 100:  # a new standard deviation scales the draws from where the stream is
+            ch.payload_noise_std = 0.5
         got = ch._decode(pkt)
         n = same.normal(0.0, ch.payload_noise_std, 3)
         assert (got.x, got.y, got.z) == (2.0 + n[0], 3.0 + n[1], -4.0 + n[2])
