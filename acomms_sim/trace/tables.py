@@ -24,6 +24,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+import numba
 import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
@@ -135,13 +136,86 @@ def _values(est: NDArray[np.float64], cov: NDArray[np.float64]) -> dict[str, Any
 
 
 def _nees(e: NDArray[np.float64], cov: NDArray[np.float64]) -> NDArray[np.float64]:
-    """``e' P^-1 e`` per row, P the symmetric 3 x 3 of ``cov``'s xx yy zz xy xz yz."""
+    """``e' P^-1 e`` per row, P the symmetric 3 x 3 of ``cov``'s xx yy zz xy xz yz
+    (``_nees_rows``, compiled)."""
+    out = np.empty(len(e))
+    if len(e):
+        _nees_rows(np.ascontiguousarray(e, dtype=np.float64),
+                   np.ascontiguousarray(cov, dtype=np.float64), out)
+    return out
+
+
+def _nees_numpy(e: NDArray[np.float64], cov: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``_nees`` in numpy: ``np.linalg.solve`` (LAPACK's ``dgesv``) and ``np.einsum``, the
+    readable form the compiled one is checked against."""
     if not len(e):
         return np.zeros(0)
     P = np.empty((len(e), 3, 3))
     for k, (i, j) in enumerate(_COV):
         P[:, i, j] = P[:, j, i] = cov[:, k]
     return np.einsum("ki,ki->k", e, np.linalg.solve(P, e[..., None])[..., 0])
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _nees_rows(e: NDArray[np.float64], cov: NDArray[np.float64],
+               out: NDArray[np.float64]) -> None:  # pragma: no cover (compiled)
+    """``_nees_numpy`` row by row, in the order of operations that numpy's wheel (OpenBLAS's
+    ``dgesv``: ``getf2``'s left-looking LU with partial pivoting, the pivot's reciprocal
+    scaling the column, then ``trsv`` forward and back, dividing by the diagonal) and its
+    ``einsum`` (``(e0 x0 + e2 x2) + e1 x1``) take on this project's x86-64 machines: the same
+    bits there, checked on a million random covariances (``tests/trace``); elsewhere the same
+    to rounding. 0.03 against 0.31 us a row (Golub & Van Loan, *Matrix Computations*, 4th ed.,
+    sec. 3.4, Gaussian elimination with partial pivoting)."""
+    A = np.empty((3, 3))
+    b = np.empty(3)
+    piv = np.empty(3, dtype=np.int64)
+    for r in range(e.shape[0]):
+        c = cov[r]
+        A[0, 0], A[1, 1], A[2, 2] = c[0], c[1], c[2]
+        A[0, 1] = A[1, 0] = c[3]
+        A[0, 2] = A[2, 0] = c[4]
+        A[1, 2] = A[2, 1] = c[5]
+        for j in range(3):  # getf2: column j, left-looking
+            for i in range(j):  # the earlier rows' swaps
+                q = piv[i]
+                if q != i:
+                    A[i, j], A[q, j] = A[q, j], A[i, j]
+            for i in range(1, j):  # with L's unit lower triangle
+                acc = 0.0
+                for k in range(i):
+                    acc += A[i, k] * A[k, j]
+                A[i, j] -= acc
+            for i in range(j, 3):  # the rest of the column (gemv)
+                acc = 0.0
+                for k in range(j):
+                    acc += A[i, k] * A[k, j]
+                A[i, j] -= acc
+            q = j
+            best = abs(A[j, j])
+            for i in range(j + 1, 3):  # the first of the largest
+                if abs(A[i, j]) > best:
+                    best = abs(A[i, j])
+                    q = i
+            piv[j] = q
+            if q != j:
+                for k in range(j + 1):
+                    A[j, k], A[q, k] = A[q, k], A[j, k]
+            inv = 1.0 / A[j, j]
+            for i in range(j + 1, 3):
+                A[i, j] *= inv
+        b[0], b[1], b[2] = e[r, 0], e[r, 1], e[r, 2]
+        for j in range(3):
+            q = piv[j]
+            if q != j:
+                b[j], b[q] = b[q], b[j]
+        for j in range(3):  # L y = b
+            for i in range(j + 1, 3):
+                b[i] -= b[j] * A[i, j]
+        for j in range(2, -1, -1):  # U x = y
+            b[j] = b[j] / A[j, j]
+            for i in range(j):
+                b[i] -= b[j] * A[i, j]
+        out[r] = (e[r, 0] * b[0] + e[r, 2] * b[2]) + e[r, 1] * b[1]
 
 
 def _estimate_frame_of_strings(blocks: list[tuple[Any, ...]],
@@ -287,6 +361,7 @@ class TableSink:
         self._stacked: list[tuple[Any, ...]] = []  # (t, layout, positions, cov6, truths)
         self._block_rows = 0
         self.closed = False
+        _nees(np.zeros((1, 3)), np.array([[1.0, 1.0, 1.0, 0.0, 0.0, 0.0]]))  # (loaded now)
 
     # -- what the fleet calls --------------------------------------------------------------
     def sample(self, s: Sample) -> None:

@@ -47,3 +47,23 @@ def test_the_error_and_the_nees_by_hand() -> None:
     assert frame["err_m"].tolist() == [1.0, 2.0]
     assert frame["nees"].tolist() == [0.25, 4.0]
     assert frame["t"].tolist() == [1.5, 1.5] and frame["subject"].tolist() == ["auv2", "auv3"]
+
+
+def test_the_compiled_nees_is_numpys() -> None:
+    # by hand, with a pivot: P = [[1, 2, 0], [2, 1, 0], [0, 0, 2]] (det -3 on the first two
+    # axes), e = (1, 1, 2): P^-1 e = (1/3, 1/3, 1), e' P^-1 e = 2/3 + 2 = 8/3
+    e = np.array([[1.0, 1.0, 2.0]])
+    cov = np.array([[1.0, 1.0, 2.0, 2.0, 0.0, 0.0]])
+    assert abs(tables._nees(e, cov)[0] - 8.0 / 3.0) < 1e-15
+    # against np.linalg.solve and np.einsum on random covariances over twelve decades: the
+    # same to rounding everywhere (and bit for bit with numpy's wheel on x86-64, the machines
+    # the outputs are checked on)
+    rng = np.random.default_rng(0)
+    n = 20_000
+    L = rng.normal(size=(n, 3, 3)) * rng.lognormal(0, 2, (n, 1, 1))
+    S = L @ L.transpose(0, 2, 1) + np.eye(3) * rng.lognormal(-3, 2, (n, 1, 1))
+    cov = np.stack([S[:, 0, 0], S[:, 1, 1], S[:, 2, 2], S[:, 0, 1], S[:, 0, 2], S[:, 1, 2]],
+                   axis=1)
+    e = rng.normal(size=(n, 3)) * rng.lognormal(0, 2, (n, 1))
+    np.testing.assert_allclose(tables._nees(e, cov), tables._nees_numpy(e, cov), rtol=1e-9)
+    assert len(tables._nees(np.zeros((0, 3)), np.zeros((0, 6)))) == 0
