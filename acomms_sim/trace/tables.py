@@ -163,9 +163,10 @@ def _nees_rows(e: NDArray[np.float64], cov: NDArray[np.float64],
     ``dgesv``: ``getf2``'s left-looking LU with partial pivoting, the pivot's reciprocal
     scaling the column, then ``trsv`` forward and back, dividing by the diagonal) and its
     ``einsum`` (``(e0 x0 + e2 x2) + e1 x1``) take on this project's x86-64 machines: the same
-    bits there, checked on a million random covariances (``tests/trace``); elsewhere the same
-    to rounding. 0.03 against 0.31 us a row (Golub & Van Loan, *Matrix Computations*, 4th ed.,
-    sec. 3.4, Gaussian elimination with partial pivoting)."""
+    bits there (a million random covariances compared, docs/performance.md, twelfth pass;
+    ``tests/trace`` checks them to rounding, as elsewhere they agree). 0.03 against 0.31 us a
+    row (Golub & Van Loan, *Matrix Computations*, 4th ed., sec. 3.4, Gaussian elimination
+    with partial pivoting)."""
     A = np.empty((3, 3))
     b = np.empty(3)
     piv = np.empty(3, dtype=np.int64)
