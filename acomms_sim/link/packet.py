@@ -245,7 +245,7 @@ class CompactEncoding:
     _get: Any = field(init=False, repr=False, compare=False, default=None)
     _pad: int = field(init=False, repr=False, compare=False, default=0)
     _size: int = field(init=False, repr=False, compare=False, default=0)
-    _names: tuple[str, ...] = field(init=False, repr=False, compare=False, default=())
+    _position: bool = field(init=False, repr=False, compare=False, default=False)
 
     def __post_init__(self) -> None:
         bits = tuple(f.bits for f in self.fields)
@@ -258,7 +258,9 @@ class CompactEncoding:
                 (f.minimum, f.maximum, f.resolution, b)
                 for f, b in zip(self.fields, bits, strict=True)))
             object.__setattr__(self, "_get", operator.attrgetter(*(f.name for f in self.fields)))
-        object.__setattr__(self, "_names", tuple(f.name for f in self.fields))
+        # decode's fast path: fixed-point fields named as the own-position message's
+        object.__setattr__(self, "_position", fixed and tuple(
+            f.name for f in self.fields) == _POSITION_NAMES)
         object.__setattr__(self, "_pad", -sum(bits) % 8)
         object.__setattr__(self, "_size", (sum(bits) + 7) // 8)
 
@@ -295,13 +297,12 @@ class CompactEncoding:
         return pack_fields(self.fields, message, self._bits)
 
     def decode(self, data: bytes) -> PositionMessage:
-        plan = self._plan
-        if len(plan) == 4 and len(data) >= self._size and self._names == _POSITION_NAMES:
+        if self._position and len(data) >= self._size:
             # unpack_fields for the own-position message, the same arithmetic inline: the
             # word without its padding, each field's code from the last, minimum + code *
             # resolution
             word = int.from_bytes(data[:self._size], "big") >> self._pad
-            (la, _, ra, ba), (lb, _, rb, bb), (lc, _, rc, bc), (ld, _, rd, bd) = plan
+            (la, _, ra, ba), (lb, _, rb, bb), (lc, _, rc, bc), (ld, _, rd, bd) = self._plan
             z = ld + (word & ((1 << bd) - 1)) * rd
             word >>= bd
             y = lc + (word & ((1 << bc) - 1)) * rc
