@@ -271,8 +271,17 @@ class Channel:
     events, and is resolved and traced as soon as anything later happens that could be seen
     (a transmission, a drop, an event at a listening node, or the end of a stretch of
     ``World.advance_to``). The trace is the one one event per reception gives; a reception
-    at a listening node keeps its own event, so the listener is called at its last bit.
+    at a listening node keeps its own event, so the listener is called at its last bit,
+    unless (in the protocol model, without ranging) it is lost already when it is admitted:
+    collided with a reception there, arriving while its receiver transmits, or lost to the
+    loss model or the schedule. Nothing that happens later can deliver it, and a lost
+    reception calls nobody, so it waits in the agenda too (``lost_in_agenda``). In a crowded
+    network that is nearly every reception: 55,177 of 55,200 in 100 s of 24 agents.
     """
+
+    lost_in_agenda = True
+    """A reception lost at its admission at a listening node waits in the agenda (False: it
+    has its own event, as before; the same trace, the tests' reference)."""
 
     def __init__(self, env: simpy.Environment, nodes: list[str],
                  position_of: Callable[[str], Position], sound_speed: float,
@@ -575,7 +584,8 @@ class Channel:
             hook(tx)
         batched = self._batched
         if batched is None:
-            # (where every node listens, every reception has its own event: nothing to batch)
+            # (where every node listens, the receptions lost at admission wait in the agenda
+            # one by one: a burst's layout there, its nodes moving, costs what it would save)
             listened = (self.receivers.keys() | self.taps.keys() | self.handlers.keys()
                         | self.range_receivers.keys())
             batched = self._batched = (self._plain and self.ranging is None
@@ -614,6 +624,7 @@ class Channel:
         listening = (self._everyone if self.ranging is not None else
                      self.receivers.keys() | self.taps.keys() | self.handlers.keys()
                      | self.range_receivers.keys())
+        early = self._plain and self.ranging is None and self.lost_in_agenda
         seq = self._seq
         fanout = self._fanout.get(src) or self._fanout_of(src)
         for dst, loss, link, active in fanout:
@@ -664,7 +675,8 @@ class Channel:
                     seq += 1
                     heappush(agenda, (t0 + (t_start - t0), seq, rec, True))
             seq += 1
-            if dst in listening:
+            if dst in listening and not (early and (rec.cause is not None or rec.half_duplex
+                                                   or rec.collided)):
                 rec.seq = seq
                 timeout(t_end - t0, rec).callbacks.append(on_last_bit)
             else:

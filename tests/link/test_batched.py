@@ -160,9 +160,14 @@ def _run(s, tmp_path, name, batched, tapped=None):
     if tapped is not None:
         world.channel.taps["auv2"] = lambda packet, record: tapped.append(
             (world.env.now, packet.id, record))
+    return run_with_sinks(world, s, tmp_path / f"{name}.jsonl")
+
+
+def run_with_sinks(world, s, path):
+    """Run ``world`` with a metrics counter, a trace at ``path`` and a memory sink: the
+    counter's figures, the rx records and the trace's bytes."""
     counter = CommsCounter(world.nodes, s.duration, s.comms.header_bytes)
     memory = MemorySink()
-    path = tmp_path / f"{name}.jsonl"
     sink = JsonlSink(path, trace_header(s))
     for x in (counter, sink, memory):
         world.hooks.subscribe(x)
