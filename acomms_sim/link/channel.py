@@ -585,7 +585,8 @@ class Channel:
         batched = self._batched
         if batched is None:
             # (where every node listens, the receptions lost at admission wait in the agenda
-            # one by one: a burst's layout there, its nodes moving, costs what it would save)
+            # one by one: a burst's layout there, its nodes moving, costs more than it saves;
+            # measured, docs/performance.md, the loop's thirteenth pass)
             listened = (self.receivers.keys() | self.taps.keys() | self.handlers.keys()
                         | self.range_receivers.keys())
             batched = self._batched = (self._plain and self.ranging is None

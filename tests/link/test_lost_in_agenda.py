@@ -31,8 +31,8 @@ def _line():
     # A at 0 m, R at 1500 m, B at 3000 m on a line, 1500 m/s, 0.23 s on air (23 bytes at
     # 100 B/s). A sends at 0: R hears it over [1, 1.23], B over [2, 2.23]. B sends at 0.1: R
     # hears it over [1.1, 1.33], A over [2.1, 2.33]. At R, B's packet overlaps A's, admitted
-    # at 0: it is lost as it is admitted (collision), and A's is lost at its last bit. A and
-    # B each get the other's packet.
+    # at 0: it is lost as it is admitted (collision), and A's is lost at its last bit. A's
+    # tap and B's each get the other's packet.
     agents = {"list": [
         {"id": "A", "start": [0, 0, -10], "vehicle": "static", "broadcast_phase": 0.0},
         {"id": "R", "start": [1500, 0, -10], "vehicle": "static", "broadcast_phase": 9.0},
@@ -51,7 +51,7 @@ def test_one_collision_by_hand(tmp_path):
     assert [(r.src, r.dst, r.cause) for r in rxs] == [
         ("A", "R", "collision"), ("B", "R", "collision"), ("A", "B", None), ("B", "A", None)]
     assert [round(r.t, 9) for r in rxs] == [1.23, 1.33, 2.23, 2.33]
-    # the agents hear what they heard before, when they heard it
+    # the taps get what they got before, when they got it
     assert [(round(t, 9), node) for t, node, _, _ in delivered] == [(2.23, "B"), (2.33, "A")]
     assert delivered == delivered0
     assert (rxs, trace, counted) == (rxs0, trace0, counted0)
@@ -60,8 +60,8 @@ def test_one_collision_by_hand(tmp_path):
 
 
 def test_crowded_network_the_same_as_one_event_each(tmp_path):
-    # 8 agents broadcasting 23 bytes every 2 s at random phases: a channel nearly as busy as it
-    # can carry, with half-duplex losses and collisions of every kind
+    # 8 static nodes broadcasting 23 bytes every 2 s at random phases: a channel nearly as
+    # busy as it can carry, with half-duplex losses and collisions
     s = scenario(duration=40.0, agents={"count": 8, "vehicle": "static"},
                  formation={"radius": 600.0},
                  comms={"header_bytes": 12, "broadcast_period": 2.0,
