@@ -6,9 +6,11 @@ scenario.resolved.yaml; no plots unless ``--plots``), each in a fresh process, a
 peak resident memory of that process (``ru_maxrss`` from ``wait4``: this script stays small, so
 what the child inherits at fork time does not count), its wall time and the files' sizes.
 
-The estimator is ``constant_velocity`` unless ``--set`` says otherwise: with the closed-loop
-model 24 agents run at about 0.5x real time on the development VM (an hour would take two),
-and what a run holds in memory does not depend on the estimator (the same rows are recorded).
+The estimator is ``constant_velocity`` unless ``--set`` says otherwise, as in every figure of
+docs/performance.md's "Memory" (chosen when 24 closed-loop agents ran at 0.5x real time).
+What a run holds in memory hardly depends on the estimator (the same rows are recorded): with
+``--set estimation.motion_model=closed_loop``, the bundled default, the peaks were 427, 433
+and 436 MB against 418, 428 and 445 MB, the hour in 78 s (24 December 2026).
 
 The target (issue 12): at most 500 MB for the hour, and no growth with the run's length: the
 60-minute peak within 10 % of the 10-minute one.
