@@ -25,7 +25,7 @@ import numbers
 import operator
 import struct
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any, Protocol
 
 
@@ -196,7 +196,7 @@ def unpack_fields(fields: tuple[MessageField, ...], data: bytes,
 
 _MISSING = object()
 
-_POSITION_NAMES = ("t", "x", "y", "z")
+_POSITION_NAMES = tuple(f.name for f in fields(PositionMessage))
 """``PositionMessage``'s fields, in order (``CompactEncoding.decode``'s fast path)."""
 
 
